@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.25)
+project(sandshot VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+option(SANDSHOT_WERROR "Treat warnings as errors (CI)" OFF)
+option(SANDSHOT_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(SANDSHOT_BUILD_TESTS "Build the tests" ON)
+option(SANDSHOT_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(MPI REQUIRED COMPONENTS C CXX)
+set(HDF5_PREFER_PARALLEL TRUE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+if(NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "Sandshot needs parallel HDF5 (Debian: libhdf5-openmpi-dev); found a serial HDF5 at ${HDF5_INCLUDE_DIRS}")
+endif()
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(METIS REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+
+include(SandshotWarnings)
+
+# One library that the executable, the tests and the benchmarks link. Sources are listed, not globbed.
+add_library(sandshot_lib
+  src/core/particles.cpp
+  src/contact/hertz_mindlin.cpp
+  src/contact/restitution_map.cpp
+  src/geometry/walls.cpp
+  src/geometry/stl.cpp
+  src/neighbor/neighbor_list.cpp
+  src/parallel/decomposition.cpp
+  src/parallel/comm.cpp
+  src/io/config.cpp
+  src/io/lammps_data.cpp
+  src/io/thermo.cpp
+  src/io/particle_io.cpp
+  src/engine/run.cpp
+  src/engine/simulation.cpp
+  src/engine/timestep.cpp
+  src/engine/generators.cpp
+)
+target_include_directories(sandshot_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(sandshot_lib SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+target_link_libraries(sandshot_lib PUBLIC MPI::MPI_CXX Eigen3::Eigen yaml-cpp METIS::METIS fmt::fmt ${HDF5_C_LIBRARIES})
+target_compile_definitions(sandshot_lib PUBLIC SANDSHOT_VERSION="${PROJECT_VERSION}" ${HDF5_DEFINITIONS})
+sandshot_set_warnings(sandshot_lib)
+
+add_executable(sandshot src/app/main.cpp)
+target_link_libraries(sandshot PRIVATE sandshot_lib CLI11::CLI11)
+sandshot_set_warnings(sandshot)
+
+if(SANDSHOT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SANDSHOT_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,10 @@
+find_package(benchmark REQUIRED)
+
+# Contact-kernel micro-benchmark: ns per sandshot::contact::evaluate call on 4096 pre-generated contacts.
+add_executable(bench_contact bench_contact.cpp)
+target_link_libraries(bench_contact PRIVATE sandshot_lib benchmark::benchmark)
+sandshot_set_warnings(bench_contact)
+
+# Each benchmark also runs as a tiny smoke test (label bench); ignored when the tests are not built.
+add_test(NAME bench_contact_smoke COMMAND bench_contact --benchmark_min_time=0.01)
+set_tests_properties(bench_contact_smoke PROPERTIES LABELS bench TIMEOUT 120)

@@ -1,0 +1,11 @@
+# Warnings on everywhere; -Werror when SANDSHOT_WERROR is set (CI). Sanitizers for the debug preset.
+function(sandshot_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+  if(SANDSHOT_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(SANDSHOT_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()

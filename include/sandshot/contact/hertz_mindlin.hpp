@@ -1,0 +1,184 @@
+#pragma once
+// Hertz-Mindlin contact law with non-linear (Tsuji-type) damping, Coulomb-limited incremental
+// tangential spring, constant pull-off cohesion (the seed paper's "JKR" model) and constant-torque
+// rolling resistance with an elastic regularisation. A small value type: built once from physical
+// inputs, pure force function, no MPI, no containers. Seed paper Section 3; deviations from its
+// printed formulas are listed in cases/README.md ("Physics: what the paper prints and what we use").
+//
+// Sign conventions: n points from particle j to particle i (j is the wall for wall contacts);
+// overlap delta = R_i + R_j - |x_i - x_j| > 0 in contact. The result is the force on i (j gets
+// minus it) and the torques on i and j.
+#include <sandshot/core/vec.hpp>
+
+#include <cmath>
+
+namespace sandshot::contact {
+
+struct Material {
+  double youngs_modulus = 0;  // Pa
+  double poisson_ratio = 0;   // 1
+  double density = 0;         // kg/m^3
+};
+
+// Which normal force scales the Coulomb cap and the rolling-torque cap (the paper does not say).
+enum class LimitForce {
+  hertz,         // elastic Hertz force K_n delta^1.5 (default): friction grows with the true contact area
+  net,           // |elastic + damping - pull-off|: the net normal force
+  hertz_pulloff  // LAMMPS: |F_ne + 2 F_pulloff| with F_ne = Hertz - pull-off, i.e. Hertz + pull-off
+};
+// Whether the visco-elastic normal force may turn attractive at the end of a damped contact.
+enum class Tension { clipped, allowed };
+
+struct PairInput {  // physical inputs per interaction pair (particle-particle or particle-wall)
+  double restitution = 0.5;       // normal coefficient of restitution, (0, 1]
+  double friction = 0.5;          // Coulomb (static = sliding) friction coefficient mu_s
+  double rolling_friction = 0.0;  // mu_r: rolling torque cap = mu_r R_eq |F_limit|
+  double cohesion_energy = 0.0;   // W (J/m^2): constant pull-off 1.5 pi R_min W while in contact
+  double rolling_damping_ratio = 1.0;  // of the rolling spring-dashpot regularisation (critical = 1)
+  bool tangential_damping = true;      // tangential dashpot of the same form as the normal one
+};
+
+struct ModelOptions {
+  LimitForce limit_force = LimitForce::hertz;
+  Tension tension = Tension::clipped;
+};
+
+// Derived, per-pair-type constants.
+struct PairLaw {
+  double e_eq = 0;          // Pa, 1 / ((1-nu_i^2)/E_i + (1-nu_j^2)/E_j)
+  double g_eq = 0;          // Pa, 1 / (2(2-nu_i)(1+nu_i)/E_i + 2(2-nu_j)(1+nu_j)/E_j)
+  double damping_normal = 0;      // alpha: gamma_n = alpha sqrt(m_eq K_n) delta^(1/4)
+  double damping_tangential = 0;  // gamma_t = this * sqrt(m_eq k_t)
+  double friction = 0;
+  double rolling_friction = 0;
+  double pulloff_per_radius = 0;  // 1.5 pi W; times R_min gives the pull-off force (N)
+  double rolling_damping_ratio = 1.0;
+  LimitForce limit_force = LimitForce::hertz;
+  Tension tension = Tension::clipped;
+
+  static PairLaw make(const Material& a, const Material& b, const PairInput& in, const ModelOptions& opt);
+  bool cohesive() const { return pulloff_per_radius > 0; }
+  bool rolling() const { return rolling_friction > 0; }
+};
+
+// Geometry and kinematics of one contact, the same record for particle-particle and particle-wall.
+struct PairGeometry {
+  Vec3 normal;          // unit, from j to i
+  double overlap = 0;   // m, > 0 in contact
+  double radius_i = 0;  // m, lever arm of i
+  double radius_j = 0;  // m, lever arm of j (0 for a wall)
+  double r_eq = 0;      // m, R_i R_j / (R_i + R_j); R_i for a wall
+  double r_min = 0;     // m, min(R_i, R_j); R_i for a wall
+  double m_eq = 0;      // kg, m_i m_j / (m_i + m_j); m_i for a wall
+  double i_eq = 0;      // kg m^2, rolling inertia 1/(1/I_i' + 1/I_j'), I' about the contact point
+  Vec3 v_rel;           // v_i - v_j (centre velocities; wall velocity for j)
+  Vec3 omega_i, omega_j;
+};
+
+// History kept per contact across steps; zero when a contact opens.
+struct ContactHistory {
+  Vec3 tangential = Vec3::Zero();  // m, tangential spring displacement (in the tangent plane)
+  Vec3 rolling = Vec3::Zero();     // rad, rolling spring angle (in the tangent plane)
+};
+
+struct ContactForce {
+  Vec3 force_i = Vec3::Zero();  // N, on i; j receives -force_i
+  Vec3 torque_i = Vec3::Zero();  // N m
+  Vec3 torque_j = Vec3::Zero();  // N m
+  double normal_elastic = 0;     // N, Hertz part (diagnostics)
+};
+
+// Hertz normal stiffness K_n = 4/3 E_eq sqrt(R_eq) (Pa m^0.5), so that F = K_n delta^1.5.
+inline double hertz_stiffness(double e_eq, double r_eq) { return 4.0 / 3.0 * e_eq * std::sqrt(r_eq); }
+
+// Rotate a history vector into the tangent plane of unit normal n, keeping its length.
+inline void rotate_into_plane(Vec3& h, const Vec3& n) {
+  const double along = h.dot(n);
+  if (along == 0.0) return;
+  const double before = h.squaredNorm();
+  h -= along * n;
+  const double after = h.squaredNorm();
+  if (after > 0.0) h *= std::sqrt(before / after);
+}
+
+// The normal force that scales the Coulomb and rolling caps.
+inline double limit_normal_force(LimitForce rule, double hertz, double net, double pulloff) {
+  switch (rule) {
+    case LimitForce::hertz: return hertz;
+    case LimitForce::net: return std::abs(net);
+    case LimitForce::hertz_pulloff: return hertz + pulloff;
+  }
+  return hertz;
+}
+
+// The force function. history is updated in place (incremental spring, rotated into the current
+// tangent plane, rescaled on Coulomb slip). Contacts with overlap <= 0 reset history and give 0.
+inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactHistory& history, double dt) {
+  ContactForce out;
+  if (g.overlap <= 0.0) {
+    history = ContactHistory{};
+    return out;
+  }
+  const Vec3& n = g.normal;
+  const double contact_radius = std::sqrt(g.r_eq * g.overlap);  // a = sqrt(R_eq delta)
+  // Normal: Hertz F = 4/3 E sqrt(R) delta^1.5; dashpot gamma_n = alpha sqrt(m K_n) delta^(1/4)
+  // (the paper prints 4/3 sqrt(5 K_n M) delta^(-1/4): see cases/README.md).
+  const double hertz = 4.0 / 3.0 * law.e_eq * contact_radius * g.overlap;
+  const double gamma_n = law.damping_normal * std::sqrt(g.m_eq * 4.0 / 3.0 * law.e_eq * contact_radius);
+  // Velocity of i's contact point relative to j's: contact point of i is at -R_i n.
+  const Vec3 v_contact = g.v_rel - (g.radius_i * g.omega_i + g.radius_j * g.omega_j).cross(n);
+  const double vn = v_contact.dot(n);
+  const Vec3 vt = v_contact - vn * n;
+  double visco = hertz - gamma_n * vn;
+  if (law.tension == Tension::clipped && visco < 0.0) visco = 0.0;
+  const double pulloff = law.pulloff_per_radius * g.r_min;
+  const double net_normal = visco - pulloff;
+  const double limit = limit_normal_force(law.limit_force, hertz, net_normal, pulloff);
+
+  // Tangential: Mindlin k_t = 8 G sqrt(R delta), incremental spring, Coulomb cap with spring rescaled.
+  const double kt = 8.0 * law.g_eq * contact_radius;
+  const double gamma_t = law.damping_tangential * std::sqrt(g.m_eq * kt);
+  Vec3& spring = history.tangential;
+  rotate_into_plane(spring, n);
+  spring += vt * dt;
+  Vec3 ft = -kt * spring - gamma_t * vt;
+  const double ft_cap = law.friction * limit;
+  const double ft2 = ft.squaredNorm();
+  if (ft2 > ft_cap * ft_cap) {
+    ft *= ft_cap / std::sqrt(ft2);
+    spring = -(ft + gamma_t * vt) / kt;
+  }
+
+  out.force_i = net_normal * n + ft;
+  const Vec3 n_cross_ft = n.cross(ft);
+  out.torque_i = -g.radius_i * n_cross_ft;
+  out.torque_j = -g.radius_j * n_cross_ft;
+  out.normal_elastic = hertz;
+
+  if (law.rolling_friction > 0.0) {
+    // Rolling: torque opposing the rolling part of omega_i - omega_j (no twisting), capped at the
+    // constant torque mu_r R_eq |F|. Below the cap an elastic spring-dashpot (Ai et al. 2011,
+    // k_r = 2.25 mu_r^2 R_eq^2 dF/ddelta) holds the contact, so resting contacts neither creep nor
+    // chatter and the torque never reverses the relative rotation within a step.
+    Vec3 w_roll = g.omega_i - g.omega_j;
+    w_roll -= w_roll.dot(n) * n;
+    Vec3& angle = history.rolling;
+    rotate_into_plane(angle, n);
+    angle += w_roll * dt;
+    const double kn_tangent = 2.0 * law.e_eq * contact_radius;
+    const double kr = 2.25 * law.rolling_friction * law.rolling_friction * g.r_eq * g.r_eq * kn_tangent;
+    const double eta = 2.0 * law.rolling_damping_ratio * std::sqrt(g.i_eq * kr);
+    Vec3 m_roll = -kr * angle - eta * w_roll;
+    const double m_cap = law.rolling_friction * g.r_eq * limit;
+    const double m2 = m_roll.squaredNorm();
+    if (m2 > m_cap * m_cap) {
+      m_roll *= m_cap / std::sqrt(m2);
+      angle = -(m_roll + eta * w_roll) / kr;
+    }
+    out.torque_i += m_roll;
+    out.torque_j -= m_roll;
+  }
+  return out;
+}
+
+}  // namespace sandshot::contact

@@ -1,0 +1,49 @@
+#pragma once
+// Structure-of-arrays particle storage. Every per-particle field is declared once, in
+// SANDSHOT_PARTICLE_FIELDS, with its type, unit and meaning; migration, ghost exchange and
+// checkpoints derive their field lists from it (see parallel/comm.hpp and io/).
+#include <sandshot/core/vec.hpp>
+
+#include <cstddef>
+#include <string_view>
+#include <vector>
+
+namespace sandshot {
+
+// X(type, name, unit, meaning)
+#define SANDSHOT_PARTICLE_FIELDS(X)                                                              \
+  X(Vec3, x, "m", "position of the centre (owner's wrapped position, also for ghosts)")          \
+  X(Vec3, v, "m/s", "velocity (full step between steps)")                                        \
+  X(Vec3, omega, "rad/s", "angular velocity")                                                    \
+  X(Vec3, force, "N", "total force of the last force evaluation (velocity Verlet needs it)")     \
+  X(Vec3, torque, "N m", "total torque of the last force evaluation")                            \
+  X(Vec3, image_shift, "m", "periodic image offset: a ghost sits at x + image_shift; 0 for locals") \
+  X(double, radius, "m", "radius")                                                               \
+  X(double, mass, "kg", "mass (a disc of thickness 2R in 2-D)")                                  \
+  X(double, inertia, "kg m^2", "moment of inertia (2/5 m R^2 for spheres, 1/2 m R^2 for discs)") \
+  X(GlobalId, gid, "1", "global id")                                                             \
+  X(std::int32_t, material, "1", "material index")
+
+struct ParticleStore {
+#define SANDSHOT_DECLARE_FIELD(type, name, unit, meaning) std::vector<type> name;
+  SANDSHOT_PARTICLE_FIELDS(SANDSHOT_DECLARE_FIELD)
+#undef SANDSHOT_DECLARE_FIELD
+
+  std::size_t n_local = 0;  // particles [0, n_local) are owned here
+  std::size_t n_ghost = 0;  // particles [n_local, n_local + n_ghost) are copies of other ranks' (or periodic images)
+
+  std::size_t size() const { return n_local + n_ghost; }
+  // Resize every field to n entries (locals and ghosts alike).
+  void resize(std::size_t n);
+  // Drop all ghosts (before a rebuild).
+  void clear_ghosts();
+  // Append one owned particle (only when there are no ghosts); returns its local index.
+  Index add_local(const Vec3& position, const Vec3& velocity, const Vec3& spin, double radius, double mass,
+                  double inertia, GlobalId id, std::int32_t material);
+  // Keep the locals for which keep[i] is true, preserving order; ghosts must be cleared first.
+  void compact_locals(const std::vector<char>& keep);
+  // Reorder locals: new local k takes old local order[k]; ghosts must be cleared first.
+  void permute_locals(const std::vector<Index>& order);
+};
+
+}  // namespace sandshot

@@ -1,0 +1,29 @@
+#pragma once
+// `sandshot run`: a case from start to end with thermo output, tracked particles, timing and the
+// files of the output contract (log.txt, observables.json, final.h5, track.csv).
+#include <sandshot/engine/simulation.hpp>
+
+#include <string>
+
+namespace sandshot::engine {
+
+struct RunOptions {
+  std::string out_dir = "out";
+  bool quiet = false;  // no thermo on stdout (log.txt still written)
+};
+
+struct RunSummary {
+  long steps = 0;
+  double loop_seconds = 0;     // wall time of the timed steps (after output.timed_from_step)
+  long timed_steps = 0;
+  std::size_t particles = 0;
+  std::size_t lost = 0;
+  std::size_t removed = 0;
+};
+
+RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI_Comm comm);
+
+// Human-readable resolved case and time-step limits (`sandshot check`); collective.
+std::string describe_case(const io::CaseConfig& config, MPI_Comm comm);
+
+}  // namespace sandshot::engine

@@ -1,0 +1,136 @@
+#pragma once
+// The main loop. One step (velocity Verlet, second order in translation and rotation):
+//   half kick + drift -> [rebuild when due: export history, migrate, sort, ghosts, lists]
+//   -> ghost update -> forces (pairs, walls, gravity) -> half kick -> hooks (sources, probes)
+// Between steps v, omega are full-step values and force, torque those of the current positions,
+// so a checkpoint of the particle fields and contact histories continues exactly.
+#include <sandshot/contact/hertz_mindlin.hpp>
+#include <sandshot/core/particles.hpp>
+#include <sandshot/engine/generators.hpp>
+#include <sandshot/engine/timestep.hpp>
+#include <sandshot/geometry/walls.hpp>
+#include <sandshot/io/config.hpp>
+#include <sandshot/neighbor/neighbor_list.hpp>
+#include <sandshot/parallel/comm.hpp>
+#include <sandshot/parallel/decomposition.hpp>
+
+#include <mpi.h>
+
+#include <array>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace sandshot::engine {
+
+// Wall-clock seconds per phase of the loop (this rank).
+struct PhaseTimes {
+  double pairs = 0, walls = 0, neighbor = 0, comm = 0, integrate = 0, other = 0;
+  double total() const { return pairs + walls + neighbor + comm + integrate + other; }
+};
+
+struct ParticleState {  // one particle, for tests and probes (gathered by id)
+  GlobalId id = -1;
+  Vec3 x, v, omega, force, torque;
+  double radius = 0, mass = 0;
+  int material = 0;
+};
+
+class Simulation {
+ public:
+  Simulation(io::CaseConfig config, MPI_Comm comm);
+
+  // Advance one step / n steps / until time.end (or time.steps).
+  void step();
+  void run_steps(long n);
+  long total_steps() const;  // from time.end or time.steps
+
+  // Hooks run after every step on every rank (sources, probes, output).
+  using Hook = std::function<void(Simulation&)>;
+  void add_hook(Hook hook) { hooks_.push_back(std::move(hook)); }
+
+  // Add particles (all ranks call it with the same list; each keeps those in its blocks), at the
+  // next rebuild, which this forces. Ids continue from the largest id so far. Returns the count.
+  std::size_t add_particles(const std::vector<ParticleSeed>& seeds);
+  // Remove local particles for which remove(i) is true (at the next rebuild, which this forces);
+  // counted as removed, not lost. Returns the local count.
+  std::size_t remove_particles(const std::function<bool(std::size_t)>& remove);
+
+  // State
+  const io::CaseConfig& config() const { return config_; }
+  MPI_Comm comm() const { return comm_; }
+  int rank() const { return rank_; }
+  int ranks() const { return nranks_; }
+  double time() const { return time_; }
+  long step_count() const { return step_; }
+  double dt() const { return limits_.chosen; }
+  const TimestepLimits& limits() const { return limits_; }
+  ParticleStore& particles() { return p_; }
+  const ParticleStore& particles() const { return p_; }
+  const geometry::WallSet& walls() const { return walls_; }
+  const neighbor::PairList& pair_list() const { return pairs_; }
+  const neighbor::WallList& wall_list() const { return wall_list_; }
+  const parallel::Decomposition& decomposition() const { return *dec_; }
+  const PhaseTimes& phase_times() const { return times_; }
+  const contact::PairLaw& law(int a, int b) const { return laws_[static_cast<std::size_t>(a * nmat_ + b)]; }
+  double skin() const { return skin_; }
+  long rebuilds() const { return rebuilds_; }
+
+  // Global reductions (collective).
+  std::size_t global_count() const;
+  double kinetic_energy() const;      // translational + rotational, J
+  double max_overlap_ratio() const;   // max over contacts of overlap / min radius
+  std::size_t lost() const { return lost_total_; }        // left the domain (global, counted at rebuilds)
+  std::size_t removed() const { return removed_total_; }  // removed by sinks (global)
+  std::size_t contacts() const;        // global count of touching pairs (local-local once)
+
+  // All particles sorted by id, on every rank (collective; for tests and small outputs).
+  std::vector<ParticleState> gather() const;
+  // Force a neighbour rebuild at the next step.
+  void request_rebuild() { rebuild_requested_ = true; }
+
+ private:
+  void setup_laws();
+  void rebuild();
+  void compute_forces();
+  template <bool Deterministic>
+  void pair_forces();
+  void wall_forces();
+  void kick(double half_dt);
+  bool rebuild_due();
+
+  io::CaseConfig config_;
+  MPI_Comm comm_;
+  int rank_ = 0, nranks_ = 1;
+  int dimension_ = 3;
+  int nmat_ = 0;
+  std::vector<contact::PairLaw> laws_;  // nmat x nmat, particle-particle and particle-wall alike
+  geometry::WallSet walls_;
+  TimestepLimits limits_;
+  std::unique_ptr<parallel::Decomposition> dec_;
+  std::unique_ptr<parallel::Comm> comm_layer_;
+  ParticleStore p_;
+  neighbor::PairList pairs_;
+  neighbor::WallList wall_list_;
+  neighbor::CellGrid grid_;
+  std::vector<Vec3> x_at_rebuild_;
+  double time_at_rebuild_ = 0;
+  double skin_ = 0, range_ = 0;
+  double time_ = 0;
+  long step_ = 0;
+  long rebuilds_ = 0;
+  bool rebuild_requested_ = true;
+  GlobalId next_id_ = 0;
+  std::size_t lost_total_ = 0, removed_total_ = 0;
+  std::vector<Hook> hooks_;
+  std::vector<ParticleSeed> pending_add_;  // inserted at the next rebuild
+  std::vector<char> pending_remove_;              // per local particle, applied at the next rebuild
+  double r_max_ = 0;                              // largest radius the neighbour cutoff allows
+  PhaseTimes times_;
+  // Deterministic mode: per-pair contributions summed per particle in partner-id order.
+  std::vector<Vec3> pair_force_, pair_torque_i_, pair_torque_j_;
+  std::vector<Index> gather_offset_, gather_entry_;  // per local particle: +k (as i) or ~k (as j), id-sorted
+};
+
+}  // namespace sandshot::engine

@@ -1,0 +1,37 @@
+#pragma once
+// Reader for the plain-text LAMMPS data files of the peer benchmark (/work/shared/peer-bench/data/,
+// written by LAMMPS `write_data`, cleaned by gen/datatool.py). SI units throughout.
+//
+// Accepted format (a subset of LAMMPS `read_data` for atom_style sphere):
+//   line 1               title (ignored)
+//   header lines         "N atoms", "M atom types", "xlo xhi", "ylo yhi", "zlo zhi"; other header
+//                        keywords (e.g. "xy xz yz") are ignored
+//   Atoms                "id type diameter density x y z [ix iy iz]"; image flags, when present,
+//                        unwrap x by ix (xhi - xlo) etc.
+//   Velocities           "id vx vy vz wx wy wz" (optional; absent means all zero)
+// '#' starts a comment anywhere ("Atoms # sphere" is fine). Other sections are rejected.
+// The result is sorted by id. Errors are std::runtime_error("FILE: line N: reason").
+#include <sandshot/core/vec.hpp>
+
+#include <string>
+#include <vector>
+
+namespace sandshot::io {
+
+struct LammpsData {
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();  // m, box corners
+  std::vector<long> id;                       // LAMMPS atom id, ascending
+  std::vector<int> type;                      // atom type, 1..ntypes
+  std::vector<double> diameter;               // m
+  std::vector<double> density;                // kg/m^3
+  std::vector<Vec3> x;                        // m, position
+  std::vector<Vec3> v;                        // m/s, velocity
+  std::vector<Vec3> omega;                    // rad/s, angular velocity
+  int ntypes = 0;                             // from the "atom types" header line
+
+  std::size_t size() const { return id.size(); }
+};
+
+LammpsData read_lammps_data(const std::string& path);
+
+}  // namespace sandshot::io

@@ -1,0 +1,57 @@
+#pragma once
+// All MPI traffic outside I/O. The verbs and the particle fields each one sends:
+//   migrate        every field of SANDSHOT_PARTICLE_FIELDS (but image_shift) + the particle's history records
+//   build_ghosts   SANDSHOT_GHOST_BUILD_FIELDS, once per rebuild, with the image shift of each copy
+//   update_ghosts  SANDSHOT_GHOST_UPDATE_FIELDS, every step
+// There is no reverse accumulation: a pair that straddles ranks is computed on both ranks (each
+// keeps the force on its own particle), so no force travels back. Bytes per ghost per step follow
+// from SANDSHOT_GHOST_UPDATE_FIELDS: 3 x Vec3 = 72 bytes.
+#include <sandshot/core/particles.hpp>
+#include <sandshot/neighbor/neighbor_list.hpp>
+#include <sandshot/parallel/decomposition.hpp>
+
+#include <cstddef>
+#include <vector>
+
+namespace sandshot::parallel {
+
+#define SANDSHOT_GHOST_BUILD_FIELDS(X) X(x) X(v) X(omega) X(radius) X(mass) X(inertia) X(gid) X(material)
+#define SANDSHOT_GHOST_UPDATE_FIELDS(X) X(x) X(v) X(omega)
+
+struct MigrateStats {
+  std::size_t sent = 0;
+  std::size_t received = 0;
+  std::size_t lost = 0;  // left the domain through a non-periodic boundary (removed and counted)
+};
+
+class Comm {
+ public:
+  explicit Comm(const Decomposition& decomposition) : dec_(decomposition) {}
+
+  // Wrap positions across periodic seams, remove (and count) particles outside the domain,
+  // and send each particle (with its history records) to the owner of its block.
+  MigrateStats migrate(ParticleStore& p, neighbor::HistoryRecords& records);
+  // Build the ghost plan from the block ownership and copy the ghosts in (after migrate).
+  void build_ghosts(ParticleStore& p);
+  // Refresh ghost positions, velocities and spins from their owners (every step).
+  void update_ghosts(ParticleStore& p);
+
+  std::size_t ghost_count() const { return recv_total_; }
+  static constexpr std::size_t ghost_update_bytes_per_particle() { return 3 * sizeof(Vec3); }
+
+ private:
+  struct Target {
+    int rank;
+    std::vector<Index> index;  // local particles sent
+    std::vector<Vec3> shift;   // image shift of each copy
+  };
+  const Decomposition& dec_;
+  std::vector<Target> send_;           // by rank, ascending (self included for periodic images)
+  std::vector<int> partners_;          // ranks owning blocks next to mine (symmetric), ascending
+  std::vector<int> recv_rank_;         // ranks we receive ghosts from, ascending
+  std::vector<std::size_t> recv_count_;
+  std::size_t recv_total_ = 0;
+  std::vector<std::vector<char>> send_buf_, recv_buf_;
+};
+
+}  // namespace sandshot::parallel

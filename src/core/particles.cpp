@@ -1,0 +1,63 @@
+#include <sandshot/core/particles.hpp>
+
+#include <stdexcept>
+
+namespace sandshot {
+
+void ParticleStore::resize(std::size_t n) {
+#define SANDSHOT_RESIZE_FIELD(type, name, unit, meaning) name.resize(n);
+  SANDSHOT_PARTICLE_FIELDS(SANDSHOT_RESIZE_FIELD)
+#undef SANDSHOT_RESIZE_FIELD
+}
+
+void ParticleStore::clear_ghosts() {
+  n_ghost = 0;
+  resize(n_local);
+}
+
+Index ParticleStore::add_local(const Vec3& position, const Vec3& velocity, const Vec3& spin, double r, double m,
+                               double moment, GlobalId id, std::int32_t mat) {
+  if (n_ghost != 0) throw std::logic_error("ParticleStore::add_local with ghosts present");
+  x.push_back(position);
+  v.push_back(velocity);
+  omega.push_back(spin);
+  force.push_back(Vec3::Zero());
+  torque.push_back(Vec3::Zero());
+  image_shift.push_back(Vec3::Zero());
+  radius.push_back(r);
+  mass.push_back(m);
+  inertia.push_back(moment);
+  gid.push_back(id);
+  material.push_back(mat);
+  return static_cast<Index>(n_local++);
+}
+
+void ParticleStore::compact_locals(const std::vector<char>& keep) {
+  if (n_ghost != 0) throw std::logic_error("ParticleStore::compact_locals with ghosts present");
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < n_local; ++i) {
+    if (!keep[i]) continue;
+    if (out != i) {
+#define SANDSHOT_MOVE_FIELD(type, name, unit, meaning) name[out] = name[i];
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_MOVE_FIELD)
+#undef SANDSHOT_MOVE_FIELD
+    }
+    ++out;
+  }
+  n_local = out;
+  resize(n_local);
+}
+
+void ParticleStore::permute_locals(const std::vector<Index>& order) {
+  if (n_ghost != 0) throw std::logic_error("ParticleStore::permute_locals with ghosts present");
+#define SANDSHOT_PERMUTE_FIELD(type, name, unit, meaning)                          \
+  {                                                                                \
+    std::vector<type> tmp(n_local);                                                \
+    for (std::size_t k = 0; k < n_local; ++k) tmp[k] = name[static_cast<std::size_t>(order[k])]; \
+    name.swap(tmp);                                                                \
+  }
+  SANDSHOT_PARTICLE_FIELDS(SANDSHOT_PERMUTE_FIELD)
+#undef SANDSHOT_PERMUTE_FIELD
+}
+
+}  // namespace sandshot

@@ -1,0 +1,131 @@
+#include <sandshot/engine/generators.hpp>
+#include <sandshot/io/lammps_data.hpp>
+
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <unordered_map>
+
+namespace sandshot::engine {
+namespace {
+
+[[noreturn]] void fail(const io::CaseConfig& c, std::size_t block, const std::string& why) {
+  std::ostringstream msg;
+  msg << c.file << ": key 'particles." << block << "': " << why;
+  throw io::ConfigError(msg.str());
+}
+
+// Random sequential addition without overlaps, accelerated by a hash grid of cell size 2R.
+void random_fill(const io::CaseConfig& c, std::size_t b, const io::ParticleBlockConfig& blk,
+                 std::vector<ParticleSeed>& out) {
+  std::mt19937_64 rng(blk.seed);
+  const int dims = c.dimension == 2 ? 2 : 3;
+  const double r = blk.radius, cell = 2 * r;
+  std::unordered_map<long long, std::vector<Vec3>> grid;
+  auto key = [&](const Vec3& x, int ox, int oy, int oz) {
+    const long long i = static_cast<long long>(std::floor(x[0] / cell)) + ox;
+    const long long j = static_cast<long long>(std::floor(x[1] / cell)) + oy;
+    const long long k = dims == 3 ? static_cast<long long>(std::floor(x[2] / cell)) + oz : 0;
+    return (i * 73856093LL) ^ (j * 19349663LL) ^ (k * 83492791LL);
+  };
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const Vec3 lo = blk.region_lo + Vec3::Constant(r), hi = blk.region_hi - Vec3::Constant(r);
+  for (int d = 0; d < dims; ++d)
+    if (hi[d] < lo[d]) fail(c, b, "region is narrower than one particle diameter");
+  std::size_t placed = 0, attempts = 0;
+  const std::size_t max_attempts = 200 * blk.count + 100000;
+  const int zr = dims == 3 ? 1 : 0;
+  while (placed < blk.count) {
+    if (++attempts > max_attempts)
+      fail(c, b, "random_fill placed only " + std::to_string(placed) + " of " + std::to_string(blk.count) +
+                     " particles without overlap; enlarge the region or lower count");
+    Vec3 x = Vec3::Zero();
+    for (int d = 0; d < dims; ++d) x[d] = lo[d] + (hi[d] - lo[d]) * u(rng);
+    bool ok = true;
+    for (int oz = -zr; oz <= zr && ok; ++oz)
+      for (int oy = -1; oy <= 1 && ok; ++oy)
+        for (int ox = -1; ox <= 1 && ok; ++ox) {
+          auto it = grid.find(key(x, ox, oy, oz));
+          if (it == grid.end()) continue;
+          for (const Vec3& y : it->second)
+            if ((x - y).squaredNorm() < 4 * r * r) {
+              ok = false;
+              break;
+            }
+        }
+    if (!ok) continue;
+    grid[key(x, 0, 0, 0)].push_back(x);
+    ParticleSeed s;
+    s.x = x;
+    s.v = blk.velocity;
+    s.radius = r;
+    s.material = c.material_index(blk.material);
+    out.push_back(s);
+    ++placed;
+  }
+}
+
+}  // namespace
+
+std::vector<ParticleSeed> generate_particles(const io::CaseConfig& c) {
+  std::vector<ParticleSeed> out;
+  const int dims = c.dimension == 2 ? 2 : 3;
+  for (std::size_t b = 0; b < c.particles.size(); ++b) {
+    const auto& blk = c.particles[b];
+    const int mat = c.material_index(blk.material);
+    if (blk.kind == "list") {
+      for (std::size_t k = 0; k < blk.positions.size(); ++k) {
+        ParticleSeed s;
+        s.x = blk.positions[k];
+        s.v = k < blk.velocities.size() ? blk.velocities[k] : Vec3::Zero();
+        s.radius = k < blk.radii.size() ? blk.radii[k] : blk.radius;
+        s.material = mat;
+        out.push_back(s);
+      }
+    } else if (blk.kind == "lattice") {
+      std::mt19937_64 rng(blk.seed);
+      std::uniform_real_distribution<double> jit(-blk.jitter, blk.jitter);
+      int n[3] = {1, 1, 1};
+      for (int d = 0; d < dims; ++d)
+        n[d] = std::max(0, static_cast<int>(std::floor((blk.region_hi[d] - blk.region_lo[d] - 2 * blk.radius) / blk.spacing)) + 1);
+      if (static_cast<double>(n[0]) * n[1] * n[2] > 5e7) fail(c, b, "lattice would hold more than 5e7 particles");
+      for (int k = 0; k < n[2]; ++k)
+        for (int j = 0; j < n[1]; ++j)
+          for (int i = 0; i < n[0]; ++i) {
+            ParticleSeed s;
+            s.x = blk.region_lo + Vec3::Constant(blk.radius) + blk.spacing * Vec3(i, j, dims == 3 ? k : 0);
+            if (dims == 2) s.x[2] = 0;
+            if (blk.jitter > 0)
+              for (int d = 0; d < dims; ++d) s.x[d] += jit(rng);
+            s.v = blk.velocity;
+            s.radius = blk.radius;
+            s.material = mat;
+            out.push_back(s);
+          }
+    } else if (blk.kind == "random_fill") {
+      random_fill(c, b, blk, out);
+    } else if (blk.kind == "lammps_data") {
+      const io::LammpsData data = io::read_lammps_data(blk.path);
+      for (std::size_t k = 0; k < data.x.size(); ++k) {
+        ParticleSeed s;
+        s.x = data.x[k];
+        s.v = data.v[k];
+        s.omega = data.omega[k];
+        s.radius = 0.5 * data.diameter[k];
+        s.material = mat;
+        out.push_back(s);
+      }
+    } else {
+      fail(c, b, "unknown particle block type '" + blk.kind + "'");
+    }
+  }
+  if (dims == 2)
+    for (auto& s : out) {
+      s.x[2] = 0;
+      s.v[2] = 0;
+      s.omega[0] = s.omega[1] = 0;
+    }
+  return out;
+}
+
+}  // namespace sandshot::engine

@@ -1,0 +1,130 @@
+#include <sandshot/engine/run.hpp>
+#include <sandshot/io/particle_io.hpp>
+#include <sandshot/io/thermo.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace sandshot::engine {
+namespace {
+
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+std::string limits_text(const TimestepLimits& l) {
+  std::ostringstream s;
+  s << "time step limits: Rayleigh " << l.rayleigh << " s, Hertz collision " << l.collision << " s, travel "
+    << l.travel << " s -> limit " << l.limit << " s; dt = " << l.chosen << " s" << (l.forced ? " (forced above the limit)" : "");
+  return s.str();
+}
+
+}  // namespace
+
+std::string describe_case(const io::CaseConfig& config, MPI_Comm comm) {
+  Simulation sim(config, comm);
+  std::ostringstream s;
+  s << "# resolved case " << config.file << "\n" << config.text << "\n";
+  s << "# particles: " << sim.global_count() << ", walls: " << sim.walls().size() << ", dimension " << config.dimension << "\n";
+  s << "# " << limits_text(sim.limits()) << "\n";
+  s << "# steps to the end: " << sim.total_steps() << "\n";
+  return s.str();
+}
+
+RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI_Comm comm) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  namespace fs = std::filesystem;
+  if (rank == 0) fs::create_directories(options.out_dir);
+  MPI_Barrier(comm);
+  Simulation sim(config, comm);
+  io::ThermoLog thermo(sim, options.out_dir + "/log.txt", !options.quiet);
+  thermo.message("sandshot " SANDSHOT_VERSION ": " + config.file + " on " + std::to_string(sim.ranks()) + " rank(s), " +
+                 std::to_string(sim.global_count()) + " particles, dimension " + std::to_string(config.dimension));
+  thermo.message(limits_text(sim.limits()));
+  const long total = sim.total_steps();
+  const auto& out = config.output;
+
+  // Tracked particles: one row per particle per track step, written by rank 0.
+  std::ofstream track;
+  if (!out.track_ids.empty() && rank == 0) {
+    track.open(options.out_dir + "/track.csv");
+    track << "step,time,id,x,y,z,vx,vy,vz,wx,wy,wz\n";
+    track.precision(17);
+  }
+  auto write_track = [&](Simulation& s) {
+    if (out.track_ids.empty() || s.step_count() % out.track_every != 0) return;
+    const auto all = s.gather();
+    if (rank != 0) return;
+    for (long id : out.track_ids) {
+      auto it = std::lower_bound(all.begin(), all.end(), id, [](const ParticleState& a, long v) { return a.id < v; });
+      if (it == all.end() || it->id != id) continue;
+      track << s.step_count() << ',' << s.time() << ',' << id;
+      for (const Vec3* v : {&it->x, &it->v, &it->omega})
+        for (int d = 0; d < 3; ++d) track << ',' << (*v)[d];
+      track << '\n';
+    }
+  };
+  write_track(sim);
+  thermo.header();
+  thermo.line(total);
+  double t_timed = now();
+  long timed_from = std::min(out.timed_from_step, total);
+  const double t_start = now();
+  for (long k = sim.step_count(); k < total; ++k) {
+    if (sim.step_count() == timed_from) {
+      MPI_Barrier(comm);
+      t_timed = now();
+    }
+    sim.step();
+    write_track(sim);
+    if (out.thermo_every > 0 && (sim.step_count() % out.thermo_every == 0 || sim.step_count() == total)) thermo.line(total);
+  }
+  MPI_Barrier(comm);
+  const double t_end = now();
+  RunSummary summary;
+  summary.steps = sim.step_count();
+  summary.timed_steps = total - timed_from;
+  summary.loop_seconds = t_end - (timed_from > 0 ? t_timed : t_start);
+  summary.particles = sim.global_count();
+  summary.lost = sim.lost();
+  summary.removed = sim.removed();
+
+  // Phase breakdown (max over ranks) in LAMMPS's "Section | min | avg | max | %varavg | %total" form.
+  const auto& pt = sim.phase_times();
+  const double phases[6] = {pt.pairs, pt.walls, pt.neighbor, pt.comm, pt.integrate, pt.other};
+  const char* names[6] = {"Pair", "Walls", "Neigh", "Comm", "Modify", "Other"};
+  double mn[6], mx[6], sum[6];
+  MPI_Allreduce(phases, mn, 6, MPI_DOUBLE, MPI_MIN, comm);
+  MPI_Allreduce(phases, mx, 6, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(phases, sum, 6, MPI_DOUBLE, MPI_SUM, comm);
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "Loop time of %.6g on %d procs for %ld steps with %zu atoms", summary.loop_seconds,
+                sim.ranks(), summary.timed_steps, summary.particles);
+  thermo.message(buf);
+  double all = 0;
+  for (double v : sum) all += v;
+  thermo.message("Section |  min time  |  avg time  |  max time  |%varavg| %total");
+  for (int k = 0; k < 6; ++k) {
+    std::snprintf(buf, sizeof buf, "%-7s | %10.4g | %10.4g | %10.4g | %5.1f | %6.2f", names[k], mn[k], sum[k] / sim.ranks(),
+                  mx[k], 0.0, all > 0 ? 100.0 * sum[k] / all : 0.0);
+    thermo.message(buf);
+  }
+  thermo.message("particles: " + std::to_string(summary.particles) + " at the end, lost (left the domain) " +
+                 std::to_string(summary.lost) + ", removed by sinks " + std::to_string(summary.removed) +
+                 "; neighbour rebuilds " + std::to_string(sim.rebuilds()));
+  if (out.final_state) io::write_particles_h5(options.out_dir + "/final.h5", sim.particles(), sim.time(), sim.step_count(), comm);
+  const double ke = sim.kinetic_energy();
+  if (rank == 0) {
+    std::ofstream obs(options.out_dir + "/observables.json");
+    obs.precision(17);
+    obs << "{\n  \"particles\": {\"value\": " << summary.particles << ", \"unit\": \"1\", \"std\": null},\n"
+        << "  \"lost\": {\"value\": " << summary.lost << ", \"unit\": \"1\", \"std\": null},\n"
+        << "  \"kinetic_energy\": {\"value\": " << ke << ", \"unit\": \"J\", \"std\": null},\n"
+        << "  \"time\": {\"value\": " << sim.time() << ", \"unit\": \"s\", \"std\": null}\n}\n";
+  }
+  return summary;
+}
+
+}  // namespace sandshot::engine

@@ -1,0 +1,487 @@
+#include <sandshot/engine/simulation.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <stdexcept>
+
+namespace sandshot::engine {
+namespace {
+
+double wall_clock() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct ScopedTimer {
+  double& slot;
+  double start = wall_clock();
+  explicit ScopedTimer(double& s) : slot(s) {}
+  ~ScopedTimer() { slot += wall_clock() - start; }
+};
+
+}  // namespace
+
+Simulation::Simulation(io::CaseConfig config, MPI_Comm comm) : config_(std::move(config)), comm_(comm) {
+  MPI_Comm_rank(comm_, &rank_);
+  MPI_Comm_size(comm_, &nranks_);
+  dimension_ = config_.dimension;
+  setup_laws();
+  std::vector<geometry::Wall> walls;
+  for (const auto& w : config_.walls) walls.push_back(w.wall);
+  walls_ = geometry::WallSet(std::move(walls));
+
+  std::vector<ParticleSeed> seeds = generate_particles(config_);
+  std::vector<double> smallest(static_cast<std::size_t>(nmat_), std::numeric_limits<double>::infinity());
+  double r_min = std::numeric_limits<double>::infinity();
+  for (const auto& s : seeds) {
+    auto& m = smallest[static_cast<std::size_t>(s.material)];
+    m = std::min(m, s.radius);
+    r_min = std::min(r_min, s.radius);
+    r_max_ = std::max(r_max_, s.radius);
+  }
+  if (config_.neighbor.max_radius > r_max_) r_max_ = config_.neighbor.max_radius;
+  if (config_.neighbor.min_radius > 0) {
+    r_min = std::min(r_min, config_.neighbor.min_radius);
+    for (auto& m : smallest) m = std::min(m, config_.neighbor.min_radius);
+  }
+  std::vector<std::pair<int, double>> per_material;
+  for (int m = 0; m < nmat_; ++m)
+    if (std::isfinite(smallest[static_cast<std::size_t>(m)])) per_material.emplace_back(m, smallest[static_cast<std::size_t>(m)]);
+  if (per_material.empty()) throw io::ConfigError(config_.file + ": no particles and no neighbor.min_radius/max_radius to size the time step");
+  limits_ = timestep_limits(config_, per_material);
+  skin_ = config_.neighbor.skin > 0 ? config_.neighbor.skin : 0.2 * r_min;
+  range_ = 0.0;  // the contact law acts only in contact
+
+  const double cutoff = 2 * r_max_ + range_ + skin_;
+  Vec3 lo = config_.domain.lo, hi = config_.domain.hi;
+  if (dimension_ == 2) {
+    lo[2] = 0;
+    hi[2] = 0;
+  }
+  dec_ = std::make_unique<parallel::Decomposition>(comm_, lo, hi, config_.domain.periodic, dimension_, cutoff);
+  comm_layer_ = std::make_unique<parallel::Comm>(*dec_);
+  // Initial ownership: slabs balanced by particle count (plus a little per block for empty space).
+  {
+    std::vector<double> weight(dec_->block_count(), 1e-3);
+    for (const auto& s : seeds) weight[static_cast<std::size_t>(dec_->block_of(s.x))] += 1.0;
+    dec_->set_owners(dec_->slab_partition(weight));
+  }
+  add_particles(seeds);
+  rebuild();
+  compute_forces();
+}
+
+void Simulation::setup_laws() {
+  nmat_ = static_cast<int>(config_.materials.size());
+  laws_.assign(static_cast<std::size_t>(nmat_ * nmat_), contact::PairLaw{});
+  for (const auto& inter : config_.interactions) {
+    const int a = config_.material_index(inter.a), b = config_.material_index(inter.b);
+    if (a < 0 || b < 0) throw io::ConfigError(config_.file + ": interaction names an unknown material");
+    const auto law = contact::PairLaw::make(config_.materials[static_cast<std::size_t>(a)].material,
+                                            config_.materials[static_cast<std::size_t>(b)].material, inter.input,
+                                            config_.model);
+    laws_[static_cast<std::size_t>(a * nmat_ + b)] = law;
+    laws_[static_cast<std::size_t>(b * nmat_ + a)] = law;
+  }
+}
+
+long Simulation::total_steps() const {
+  if (config_.time.steps) return *config_.time.steps;
+  return static_cast<long>(std::ceil(config_.time.end / limits_.chosen - 1e-9));
+}
+
+std::size_t Simulation::add_particles(const std::vector<ParticleSeed>& seeds) {
+  for (const auto& s : seeds) {
+    if (s.radius > r_max_ * (1 + 1e-12))
+      throw std::runtime_error("particle of radius " + std::to_string(s.radius) +
+                               " m exceeds the radius the neighbour cutoff was sized for (" + std::to_string(r_max_) +
+                               " m); set neighbor.max_radius");
+    if (!(s.radius > 0)) throw std::runtime_error("particle radius must be > 0");
+  }
+  pending_add_.insert(pending_add_.end(), seeds.begin(), seeds.end());
+  rebuild_requested_ = true;
+  return seeds.size();
+}
+
+std::size_t Simulation::remove_particles(const std::function<bool(std::size_t)>& remove) {
+  if (pending_remove_.size() != p_.n_local) pending_remove_.assign(p_.n_local, 0);
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < p_.n_local; ++i)
+    if (!pending_remove_[i] && remove(i)) {
+      pending_remove_[i] = 1;
+      ++n;
+    }
+  if (n) rebuild_requested_ = true;
+  return n;
+}
+
+void Simulation::rebuild() {
+  neighbor::HistoryRecords records;
+  {
+    ScopedTimer t(times_.neighbor);
+    records = neighbor::export_history(p_, pairs_, wall_list_);
+    p_.clear_ghosts();
+    std::size_t removed_here = 0;
+    if (pending_remove_.size() == p_.n_local && !pending_remove_.empty()) {
+      std::vector<char> keep(p_.n_local, 1);
+      std::vector<Index> order;
+      for (std::size_t i = 0; i < p_.n_local; ++i) {
+        if (pending_remove_[i]) {
+          keep[i] = 0;
+          ++removed_here;
+        } else {
+          order.push_back(static_cast<Index>(i));
+        }
+      }
+      records.permute(order);
+      p_.compact_locals(keep);
+    }
+    pending_remove_.clear();
+    unsigned long removed_global = removed_here;
+    MPI_Allreduce(MPI_IN_PLACE, &removed_global, 1, MPI_UNSIGNED_LONG, MPI_SUM, comm_);
+    removed_total_ += removed_global;
+    // New particles: every rank saw the same list; keep those in my blocks.
+    for (const auto& s : pending_add_) {
+      const GlobalId id = next_id_++;
+      if (dec_->owner(dec_->block_of(s.x)) != rank_) continue;
+      const double r = s.radius;
+      const double rho = config_.materials[static_cast<std::size_t>(s.material)].material.density;
+      const double mass = dimension_ == 2 ? 2 * M_PI * rho * r * r * r : 4.0 / 3.0 * M_PI * rho * r * r * r;
+      const double inertia = dimension_ == 2 ? 0.5 * mass * r * r : 0.4 * mass * r * r;
+      p_.add_local(s.x, s.v, s.omega, r, mass, inertia, id, s.material);
+      records.offset.push_back(records.offset.back());
+    }
+    pending_add_.clear();
+  }
+  {
+    ScopedTimer t(times_.comm);
+    const auto st = comm_layer_->migrate(p_, records);
+    unsigned long lost = st.lost;
+    MPI_Allreduce(MPI_IN_PLACE, &lost, 1, MPI_UNSIGNED_LONG, MPI_SUM, comm_);
+    lost_total_ += lost;
+  }
+  {
+    ScopedTimer t(times_.neighbor);
+    // Sort locals by cell so that neighbours are close in memory; ties by id keep it deterministic.
+    const double cutoff = 2 * r_max_ + range_ + skin_;
+    const Vec3 lo = dec_->lo();
+    std::vector<std::int64_t> key(p_.n_local);
+    const std::int64_t nx = static_cast<std::int64_t>(std::ceil(dec_->length()[0] / cutoff)) + 2;
+    const std::int64_t ny = static_cast<std::int64_t>(std::ceil(dec_->length()[1] / cutoff)) + 2;
+    for (std::size_t i = 0; i < p_.n_local; ++i) {
+      const Vec3 c = ((p_.x[i] - lo) / cutoff).array().floor();
+      key[i] = (static_cast<std::int64_t>(c[2]) * ny + static_cast<std::int64_t>(c[1])) * nx + static_cast<std::int64_t>(c[0]);
+    }
+    std::vector<Index> order(p_.n_local);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](Index a, Index b) {
+      return key[a] != key[b] ? key[a] < key[b] : p_.gid[a] < p_.gid[b];
+    });
+    p_.permute_locals(order);
+    records.permute(order);
+  }
+  {
+    ScopedTimer t(times_.comm);
+    comm_layer_->build_ghosts(p_);
+  }
+  {
+    ScopedTimer t(times_.neighbor);
+    neighbor::build_lists(p_, dimension_, skin_, range_, walls_, time_, records, grid_, pairs_, wall_list_);
+    x_at_rebuild_.assign(p_.x.begin(), p_.x.begin() + static_cast<std::ptrdiff_t>(p_.n_local));
+    time_at_rebuild_ = time_;
+    if (config_.deterministic) {
+      // Per local particle, its pair entries ordered by the partner's id.
+      const std::size_t n = p_.n_local;
+      std::vector<std::vector<std::pair<GlobalId, Index>>> per(n);
+      for (std::size_t i = 0; i < n; ++i)
+        for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
+          const auto j = static_cast<std::size_t>(pairs_.partner[k]);
+          per[i].emplace_back(p_.gid[j], k);
+          if (j < n) per[j].emplace_back(p_.gid[i], ~k);
+        }
+      gather_offset_.assign(n + 1, 0);
+      gather_entry_.clear();
+      for (std::size_t i = 0; i < n; ++i) {
+        std::sort(per[i].begin(), per[i].end());
+        for (const auto& e : per[i]) gather_entry_.push_back(e.second);
+        gather_offset_[i + 1] = static_cast<Index>(gather_entry_.size());
+      }
+    }
+  }
+  ++rebuilds_;
+  rebuild_requested_ = false;
+}
+
+bool Simulation::rebuild_due() {
+  double local = rebuild_requested_ ? std::numeric_limits<double>::max() : 0.0;
+  for (std::size_t i = 0; i < p_.n_local; ++i) local = std::max(local, (p_.x[i] - x_at_rebuild_[i]).squaredNorm());
+  double global = 0;
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  const double walls = walls_.max_displacement(time_at_rebuild_, time_);
+  return std::sqrt(global) + walls > 0.5 * skin_;
+}
+
+void Simulation::kick(double half_dt) {
+  for (std::size_t i = 0; i < p_.n_local; ++i) {
+    p_.v[i] += (half_dt / p_.mass[i]) * p_.force[i];
+    p_.omega[i] += (half_dt / p_.inertia[i]) * p_.torque[i];
+  }
+}
+
+void Simulation::step() {
+  const double dt = limits_.chosen;
+  {
+    ScopedTimer t(times_.integrate);
+    kick(0.5 * dt);
+    for (std::size_t i = 0; i < p_.n_local; ++i) p_.x[i] += dt * p_.v[i];
+  }
+  time_ = static_cast<double>(step_ + 1) * dt;  // not accumulated: restarts and long runs keep exact times
+  ++step_;
+  bool due;
+  {
+    ScopedTimer t(times_.comm);
+    due = rebuild_due();
+  }
+  if (due) {
+    rebuild();
+  } else {
+    ScopedTimer t(times_.comm);
+    comm_layer_->update_ghosts(p_);
+  }
+  compute_forces();
+  {
+    ScopedTimer t(times_.integrate);
+    kick(0.5 * dt);
+  }
+  {
+    ScopedTimer t(times_.other);
+    for (auto& h : hooks_) h(*this);
+  }
+}
+
+void Simulation::run_steps(long n) {
+  for (long k = 0; k < n; ++k) step();
+}
+
+void Simulation::compute_forces() {
+  {
+    ScopedTimer t(times_.integrate);
+    const std::size_t n = p_.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      p_.force[i] = i < p_.n_local ? Vec3(p_.mass[i] * config_.gravity) : Vec3::Zero();
+      p_.torque[i] = Vec3::Zero();
+    }
+    if (dimension_ == 2)
+      for (std::size_t i = 0; i < p_.n_local; ++i) p_.force[i][2] = 0;
+  }
+  {
+    ScopedTimer t(times_.pairs);
+    if (config_.deterministic)
+      pair_forces<true>();
+    else
+      pair_forces<false>();
+  }
+  {
+    ScopedTimer t(times_.walls);
+    wall_forces();
+  }
+}
+
+template <bool Deterministic>
+void Simulation::pair_forces() {
+  const double dt = limits_.chosen;
+  const std::size_t n_local = p_.n_local;
+  if constexpr (Deterministic) {
+    pair_force_.assign(pairs_.size(), Vec3::Zero());
+    pair_torque_i_.assign(pairs_.size(), Vec3::Zero());
+    pair_torque_j_.assign(pairs_.size(), Vec3::Zero());
+  }
+  contact::PairGeometry g;
+  for (std::size_t i = 0; i < n_local; ++i) {
+    for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
+      // The pair is always evaluated with the smaller id as "i", so both ranks of a pair that
+      // straddles ranks compute bit-identical values and keep identical histories.
+      std::size_t a = i, b = static_cast<std::size_t>(pairs_.partner[k]);
+      if (p_.gid[b] < p_.gid[a]) std::swap(a, b);
+      const Vec3 d = (p_.x[a] - p_.x[b]) + (p_.image_shift[a] - p_.image_shift[b]);
+      const double rsum = p_.radius[a] + p_.radius[b];
+      const double r2 = d.squaredNorm();
+      auto& hist = pairs_.history[static_cast<std::size_t>(k)];
+      if (r2 >= rsum * rsum) {
+        hist = contact::ContactHistory{};
+        continue;
+      }
+      const double dist = std::sqrt(r2);
+      const double ra = p_.radius[a], rb = p_.radius[b], ma = p_.mass[a], mb = p_.mass[b];
+      g.normal = d / dist;
+      g.overlap = rsum - dist;
+      g.radius_i = ra;
+      g.radius_j = rb;
+      g.r_eq = ra * rb / rsum;
+      g.r_min = std::min(ra, rb);
+      g.m_eq = ma * mb / (ma + mb);
+      g.i_eq = 1.0 / (1.0 / (p_.inertia[a] + ma * ra * ra) + 1.0 / (p_.inertia[b] + mb * rb * rb));
+      g.v_rel = p_.v[a] - p_.v[b];
+      g.omega_i = p_.omega[a];
+      g.omega_j = p_.omega[b];
+      const auto res = contact::evaluate(law(p_.material[a], p_.material[b]), g, hist, dt);
+      if constexpr (Deterministic) {
+        pair_force_[static_cast<std::size_t>(k)] = res.force_i;
+        pair_torque_i_[static_cast<std::size_t>(k)] = res.torque_i;
+        pair_torque_j_[static_cast<std::size_t>(k)] = res.torque_j;
+      } else {
+        p_.force[a] += res.force_i;
+        p_.force[b] -= res.force_i;
+        p_.torque[a] += res.torque_i;
+        p_.torque[b] += res.torque_j;
+      }
+    }
+  }
+  if constexpr (Deterministic) {
+    for (std::size_t i = 0; i < n_local; ++i) {
+      for (Index e = gather_offset_[i]; e < gather_offset_[i + 1]; ++e) {
+        const Index entry = gather_entry_[static_cast<std::size_t>(e)];
+        const auto k = static_cast<std::size_t>(entry >= 0 ? entry : ~entry);
+        // The partner of i in this entry, to tell whether i is the pair's smaller id.
+        const GlobalId partner = entry >= 0 ? p_.gid[static_cast<std::size_t>(pairs_.partner[k])] : GlobalId{-1};
+        bool i_is_first;
+        if (entry >= 0) {
+          i_is_first = p_.gid[i] < partner;
+        } else {
+          // i is the list partner of the owner of k; find that owner's id via the offset table.
+          const auto owner = static_cast<std::size_t>(
+              std::upper_bound(pairs_.offset.begin(), pairs_.offset.end(), static_cast<Index>(k)) - pairs_.offset.begin() - 1);
+          i_is_first = p_.gid[i] < p_.gid[owner];
+        }
+        if (i_is_first) {
+          p_.force[i] += pair_force_[k];
+          p_.torque[i] += pair_torque_i_[k];
+        } else {
+          p_.force[i] -= pair_force_[k];
+          p_.torque[i] += pair_torque_j_[k];
+        }
+      }
+    }
+  }
+}
+
+void Simulation::wall_forces() {
+  const double dt = limits_.chosen;
+  const auto& walls = walls_.walls();
+  contact::PairGeometry g;
+  Vec3 seen_point[16];
+  int seen_wall[16];
+  for (std::size_t i = 0; i < p_.n_local; ++i) {
+    int seen = 0;
+    for (Index k = wall_list_.offset[i]; k < wall_list_.offset[i + 1]; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      auto& hist = wall_list_.history[ku];
+      const auto& wall = walls[static_cast<std::size_t>(wall_list_.wall[ku])];
+      if (!wall.active(time_)) {
+        hist = contact::ContactHistory{};
+        continue;
+      }
+      const auto& prim = wall.primitives[static_cast<std::size_t>(wall_list_.primitive[ku])];
+      const auto cp = geometry::closest_point(prim, wall.displacement(time_), p_.x[i]);
+      const double r = p_.radius[i];
+      const double overlap = r - cp.distance;
+      if (overlap <= 0) {
+        hist = contact::ContactHistory{};
+        continue;
+      }
+      // A mesh edge or vertex shared by several primitives is one contact, not several.
+      bool duplicate = false;
+      for (int s = 0; s < seen; ++s)
+        duplicate = duplicate || (seen_wall[s] == wall_list_.wall[ku] && (seen_point[s] - cp.point).squaredNorm() < 1e-18 * r * r);
+      if (duplicate) {
+        hist = contact::ContactHistory{};
+        continue;
+      }
+      if (seen < 16) {
+        seen_point[seen] = cp.point;
+        seen_wall[seen++] = wall_list_.wall[ku];
+      }
+      const double m = p_.mass[i];
+      g.normal = cp.normal;
+      g.overlap = overlap;
+      g.radius_i = r;
+      g.radius_j = 0;
+      g.r_eq = r;
+      g.r_min = r;
+      g.m_eq = m;
+      g.i_eq = p_.inertia[i] + m * r * r;
+      g.v_rel = p_.v[i] - wall.velocity;
+      g.omega_i = p_.omega[i];
+      g.omega_j = Vec3::Zero();
+      const auto res = contact::evaluate(law(p_.material[i], wall.material), g, hist, dt);
+      p_.force[i] += res.force_i;
+      p_.torque[i] += res.torque_i;
+    }
+  }
+}
+
+std::size_t Simulation::global_count() const {
+  unsigned long n = p_.n_local;
+  MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_UNSIGNED_LONG, MPI_SUM, comm_);
+  return n;
+}
+
+double Simulation::kinetic_energy() const {
+  double e = 0;
+  for (std::size_t i = 0; i < p_.n_local; ++i)
+    e += 0.5 * p_.mass[i] * p_.v[i].squaredNorm() + 0.5 * p_.inertia[i] * p_.omega[i].squaredNorm();
+  MPI_Allreduce(MPI_IN_PLACE, &e, 1, MPI_DOUBLE, MPI_SUM, comm_);
+  return e;
+}
+
+double Simulation::max_overlap_ratio() const {
+  double worst = 0;
+  for (std::size_t i = 0; i < p_.n_local; ++i)
+    for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(pairs_.partner[k]);
+      const Vec3 d = (p_.x[i] + p_.image_shift[i]) - (p_.x[j] + p_.image_shift[j]);
+      const double ov = p_.radius[i] + p_.radius[j] - d.norm();
+      if (ov > 0) worst = std::max(worst, ov / std::min(p_.radius[i], p_.radius[j]));
+    }
+  for (std::size_t i = 0; i < p_.n_local; ++i)
+    for (Index k = wall_list_.offset[i]; k < wall_list_.offset[i + 1]; ++k) {
+      const auto& wall = walls_.walls()[static_cast<std::size_t>(wall_list_.wall[k])];
+      if (!wall.active(time_)) continue;
+      const auto cp = geometry::closest_point(wall.primitives[static_cast<std::size_t>(wall_list_.primitive[k])],
+                                              wall.displacement(time_), p_.x[i]);
+      worst = std::max(worst, (p_.radius[i] - cp.distance) / p_.radius[i]);
+    }
+  MPI_Allreduce(MPI_IN_PLACE, &worst, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  return worst;
+}
+
+std::size_t Simulation::contacts() const {
+  unsigned long n = 0;
+  for (std::size_t i = 0; i < p_.n_local; ++i)
+    for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(pairs_.partner[k]);
+      if (j >= p_.n_local && p_.gid[j] < p_.gid[i]) continue;  // a cross-rank pair is listed on both sides
+      const Vec3 d = (p_.x[i] + p_.image_shift[i]) - (p_.x[j] + p_.image_shift[j]);
+      if (d.squaredNorm() < (p_.radius[i] + p_.radius[j]) * (p_.radius[i] + p_.radius[j])) ++n;
+    }
+  MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_UNSIGNED_LONG, MPI_SUM, comm_);
+  return n;
+}
+
+std::vector<ParticleState> Simulation::gather() const {
+  std::vector<ParticleState> mine(p_.n_local);
+  for (std::size_t i = 0; i < p_.n_local; ++i)
+    mine[i] = {p_.gid[i], p_.x[i], p_.v[i], p_.omega[i], p_.force[i], p_.torque[i], p_.radius[i], p_.mass[i], p_.material[i]};
+  const int bytes = static_cast<int>(mine.size() * sizeof(ParticleState));
+  std::vector<int> counts(static_cast<std::size_t>(nranks_)), displs(static_cast<std::size_t>(nranks_) + 1, 0);
+  MPI_Allgather(&bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_);
+  for (int r = 0; r < nranks_; ++r) displs[r + 1] = displs[r] + counts[r];
+  std::vector<ParticleState> all(static_cast<std::size_t>(displs[nranks_]) / sizeof(ParticleState));
+  MPI_Allgatherv(mine.data(), bytes, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, comm_);
+  std::sort(all.begin(), all.end(), [](const ParticleState& a, const ParticleState& b) { return a.id < b.id; });
+  return all;
+}
+
+}  // namespace sandshot::engine

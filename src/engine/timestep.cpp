@@ -1,0 +1,56 @@
+#include <sandshot/engine/timestep.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace sandshot::engine {
+
+TimestepLimits timestep_limits(const io::CaseConfig& c, const std::vector<std::pair<int, double>>& smallest_radius) {
+  TimestepLimits lim;
+  const double inf = std::numeric_limits<double>::infinity();
+  lim.rayleigh = lim.collision = lim.travel = inf;
+  const double v = std::max(c.time.max_impact_speed, 1e-12);
+  const bool two_d = c.dimension == 2;
+  for (const auto& [mi, r] : smallest_radius) {
+    const auto& m = c.materials[static_cast<std::size_t>(mi)].material;
+    const double g = m.youngs_modulus / (2 * (1 + m.poisson_ratio));
+    lim.rayleigh = std::min(lim.rayleigh, M_PI * r * std::sqrt(m.density / g) / (0.1631 * m.poisson_ratio + 0.8766));
+    lim.travel = std::min(lim.travel, r / (10 * v));
+    const double mass = two_d ? 2 * M_PI * m.density * r * r * r : 4.0 / 3.0 * M_PI * m.density * r * r * r;
+    // Against an equal particle and against each wall material (rigid-ish wall: R_eq = R, m_eq = m).
+    auto hertz_duration = [v](double e_eq, double r_eq, double m_eq) {
+      const double dmax = std::pow(15 * m_eq * v * v / (16 * e_eq * std::sqrt(r_eq)), 0.4);
+      return 2.94326 * dmax / v;
+    };
+    const double epp = 1.0 / (2 * (1 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus);
+    lim.collision = std::min(lim.collision, hertz_duration(epp, r / 2, mass / 2));
+    for (const auto& w : c.walls) {
+      const auto& wm = c.materials[static_cast<std::size_t>(w.wall.material)].material;
+      const double epw = 1.0 / ((1 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus +
+                                (1 - wm.poisson_ratio * wm.poisson_ratio) / wm.youngs_modulus);
+      lim.collision = std::min(lim.collision, hertz_duration(epw, r, mass));
+    }
+  }
+  lim.limit = std::min({lim.rayleigh * c.time.dt_fraction_rayleigh, lim.collision / c.time.collision_steps, lim.travel});
+  if (c.time.dt) {
+    lim.chosen = *c.time.dt;
+    if (lim.chosen > lim.limit) {
+      if (!c.time.force_dt) {
+        std::ostringstream msg;
+        msg << c.file << ": key 'time.dt': " << lim.chosen << " s exceeds the stability limit " << lim.limit
+            << " s (Rayleigh " << lim.rayleigh << " s x dt_fraction " << c.time.dt_fraction_rayleigh
+            << ", Hertz collision " << lim.collision << " s / " << c.time.collision_steps << " steps, travel "
+            << lim.travel << " s); set time.force_dt: true to run anyway";
+        throw io::ConfigError(msg.str());
+      }
+      lim.forced = true;
+    }
+  } else {
+    lim.chosen = lim.limit;
+  }
+  return lim;
+}
+
+}  // namespace sandshot::engine

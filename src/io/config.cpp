@@ -1,0 +1,839 @@
+// The case-file reader. Parsing and validation live here only; every key is documented in
+// cases/README.md. A small "consumed keys" reader wraps yaml-cpp: each map records the keys the
+// parser asked for, so any key never asked for is reported afterwards as unknown (with the closest
+// known key as a suggestion) instead of being silently ignored.
+#include <sandshot/geometry/stl.hpp>
+#include <sandshot/io/config.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <utility>
+
+namespace sandshot::io {
+
+int CaseConfig::material_index(const std::string& name) const {
+  for (std::size_t i = 0; i < materials.size(); ++i)
+    if (materials[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+const InteractionConfig* CaseConfig::interaction(const std::string& a, const std::string& b) const {
+  for (const auto& it : interactions)
+    if ((it.a == a && it.b == b) || (it.a == b && it.b == a)) return &it;
+  return nullptr;
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// Per-parse state: the file name for messages, the folder relative paths start from, which tree
+// paths an override created (their YAML marks are meaningless), and every map the parser opened.
+struct Source {
+  std::string file;
+  fs::path base_dir;
+  std::vector<std::pair<std::string, std::string>> created;  // tree path -> the --set path that made it
+
+  struct MapRecord {
+    YAML::Node node;
+    std::string path;
+    std::vector<std::string> asked;  // in the order asked, for stable suggestions
+    bool done = false;               // all keys read: only then can "never read" mean "unknown"
+  };
+  std::vector<std::unique_ptr<MapRecord>> maps;
+
+  std::string where(const std::string& path, const YAML::Mark& mark) const {
+    std::string out = file + ": key '" + path + "'";
+    for (const auto& [made, assignment] : created)
+      if (path == made || path.starts_with(made + "."))
+        return out + " (--set " + assignment + ")";
+    if (!mark.is_null()) out += " (line " + std::to_string(mark.line + 1) + ")";
+    return out;
+  }
+  [[noreturn]] void fail(const std::string& path, const YAML::Mark& mark, const std::string& reason) const {
+    throw ConfigError(where(path, mark) + ": " + reason);
+  }
+};
+
+std::string describe(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Scalar: return "'" + n.Scalar() + "'";
+    case YAML::NodeType::Sequence: return "a sequence";
+    case YAML::NodeType::Map: return "a map";
+    default: return "nothing";
+  }
+}
+
+class Map;
+
+// One value of the tree with its dotted path; typed accessors fail with the path and line.
+class Value {
+ public:
+  Value(Source* src, YAML::Node node, std::string path) : src_(src), node_(std::move(node)), path_(std::move(path)) {}
+  const std::string& path() const { return path_; }
+  const YAML::Node& node() const { return node_; }
+  [[noreturn]] void fail(const std::string& reason) const { src_->fail(path_, node_.Mark(), reason); }
+
+  bool is_scalar() const { return node_.IsScalar(); }
+
+  double number() const {
+    if (!node_.IsScalar()) fail("expected a number, got " + describe(node_));
+    std::string s = node_.Scalar();
+    if (!s.empty() && s[0] == '+') s.erase(0, 1);  // YAML allows a leading '+', from_chars does not
+    double v = 0;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || end != s.data() + s.size() || s.empty()) fail("expected a number, got " + describe(node_));
+    if (!std::isfinite(v)) fail("expected a finite number, got " + describe(node_));
+    return v;
+  }
+  long long integer() const {
+    if (!node_.IsScalar()) fail("expected an integer, got " + describe(node_));
+    std::string s = node_.Scalar();
+    if (!s.empty() && s[0] == '+') s.erase(0, 1);
+    long long v = 0;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec == std::errc() && end == s.data() + s.size() && !s.empty()) return v;
+    // Accept integral floating-point spellings such as 1e6 (common for step counts).
+    double d = 0;
+    const auto [end2, ec2] = std::from_chars(s.data(), s.data() + s.size(), d);
+    if (ec2 == std::errc() && end2 == s.data() + s.size() && !s.empty() && std::isfinite(d) && std::floor(d) == d &&
+        std::abs(d) < 9.0e18)
+      return static_cast<long long>(d);
+    fail("expected an integer, got " + describe(node_));
+  }
+  bool boolean() const {
+    bool v = false;
+    if (!node_.IsScalar() || !YAML::convert<bool>::decode(node_, v)) fail("expected true or false, got " + describe(node_));
+    return v;
+  }
+  std::string string() const {
+    if (!node_.IsScalar()) fail("expected a string, got " + describe(node_));
+    return node_.Scalar();
+  }
+  std::string choice(const std::vector<std::string>& allowed) const {
+    const std::string s = string();
+    if (std::find(allowed.begin(), allowed.end(), s) != allowed.end()) return s;
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    fail("unknown value '" + s + "' (allowed: " + list + ")");
+  }
+  std::vector<Value> sequence() const {
+    if (!node_.IsSequence()) fail("expected a sequence, got " + describe(node_));
+    std::vector<Value> out;
+    for (std::size_t i = 0; i < node_.size(); ++i) out.emplace_back(src_, node_[i], join(path_, std::to_string(i)));
+    return out;
+  }
+  // A vector [x, y, z]; [x, y] is accepted in 2-D. In 2-D a non-zero z is an error unless
+  // ignore_z (the domain box), where z is simply dropped.
+  Vec3 vec(int dimension, bool ignore_z = false) const {
+    if (!node_.IsSequence()) fail("expected a vector [x, y" + std::string(dimension == 3 ? ", z]" : "] or [x, y, z]") + ", got " + describe(node_));
+    const auto items = sequence();
+    if (!(items.size() == 3 || (dimension == 2 && items.size() == 2)))
+      fail(dimension == 3 ? "expected 3 numbers [x, y, z], got " + std::to_string(items.size())
+                          : "expected 2 or 3 numbers [x, y(, z)], got " + std::to_string(items.size()));
+    Vec3 v(items[0].number(), items[1].number(), items.size() == 3 ? items[2].number() : 0.0);
+    if (dimension == 2) {
+      if (!ignore_z && v.z() != 0.0) fail("in 2-D the z component must be 0, got " + std::to_string(v.z()));
+      v.z() = 0.0;
+    }
+    return v;
+  }
+  std::vector<Vec3> vec_list(int dimension) const {
+    std::vector<Vec3> out;
+    for (const auto& item : sequence()) out.push_back(item.vec(dimension));
+    return out;
+  }
+  inline Map map() const;
+
+ private:
+  Source* src_;
+  YAML::Node node_;
+  std::string path_;
+};
+
+// A map whose reads are recorded.
+class Map {
+ public:
+  Map(Source* src, Source::MapRecord* rec) : src_(src), rec_(rec) {}
+  const std::string& path() const { return rec_->path; }
+  [[noreturn]] void fail(const std::string& reason) const { src_->fail(rec_->path, rec_->node.Mark(), reason); }
+
+  std::optional<Value> get(const std::string& key) const {
+    if (std::find(rec_->asked.begin(), rec_->asked.end(), key) == rec_->asked.end()) rec_->asked.push_back(key);
+    const YAML::Node& node = rec_->node;
+    YAML::Node child = node[key];
+    if (!child.IsDefined() || child.IsNull()) return std::nullopt;  // "key:" with no value counts as absent
+    return Value(src_, child, join(rec_->path, key));
+  }
+  bool has(const std::string& key) const { return get(key).has_value(); }
+  Value need(const std::string& key) const {
+    auto v = get(key);
+    if (!v) src_->fail(join(rec_->path, key), rec_->node.Mark(), "missing required key");
+    return *v;
+  }
+  double number(const std::string& key, double fallback) const {
+    auto v = get(key);
+    return v ? v->number() : fallback;
+  }
+  bool boolean(const std::string& key, bool fallback) const {
+    auto v = get(key);
+    return v ? v->boolean() : fallback;
+  }
+  // Every entry, in document order; all count as read (for maps keyed by user names).
+  std::vector<std::pair<std::string, Value>> entries() const {
+    std::vector<std::pair<std::string, Value>> out;
+    for (auto it = rec_->node.begin(); it != rec_->node.end(); ++it) {
+      const std::string key = it->first.Scalar();
+      rec_->asked.push_back(key);
+      out.emplace_back(key, Value(src_, it->second, join(rec_->path, key)));
+    }
+    return out;
+  }
+  void done() const { rec_->done = true; }
+
+ private:
+  Source* src_;
+  Source::MapRecord* rec_;
+};
+
+Map Value::map() const {
+  if (!node_.IsMap()) fail("expected a map, got " + describe(node_));
+  std::set<std::string> seen;
+  for (auto it = node_.begin(); it != node_.end(); ++it) {
+    if (!it->first.IsScalar()) src_->fail(path_, it->first.Mark(), "map keys must be plain names");
+    if (!seen.insert(it->first.Scalar()).second)
+      src_->fail(join(path_, it->first.Scalar()), it->first.Mark(), "duplicate key");
+  }
+  auto rec = std::make_unique<Source::MapRecord>();
+  rec->node = node_;
+  rec->path = path_;
+  src_->maps.push_back(std::move(rec));
+  return Map(src_, src_->maps.back().get());
+}
+
+// The first (by line) key present in a finished map but never read, as an error; nullopt if none.
+std::optional<ConfigError> unknown_key(const Source& src, bool only_done) {
+  std::optional<ConfigError> first;
+  int first_line = std::numeric_limits<int>::max();
+  for (const auto& rec : src.maps) {
+    if (only_done && !rec->done) continue;
+    for (auto it = rec->node.begin(); it != rec->node.end(); ++it) {
+      const std::string key = it->first.Scalar();
+      if (std::find(rec->asked.begin(), rec->asked.end(), key) != rec->asked.end()) continue;
+      const YAML::Mark mark = it->first.Mark();
+      // Keys an override created have no real line: report those first.
+      const int line = src.where(join(rec->path, key), mark).find("(--set") != std::string::npos ? -1 : mark.line;
+      if (first && line >= first_line) continue;
+      std::string reason = "unknown key";
+      std::size_t best = std::numeric_limits<std::size_t>::max();
+      std::string suggestion;
+      for (const auto& known : rec->asked) {
+        const std::size_t d = edit_distance(key, known);
+        if (d < best) best = d, suggestion = known;
+      }
+      // Suggest only near misses: a suggestion unrelated to the typo misleads.
+      if (!suggestion.empty() && best <= std::max<std::size_t>(2, key.size() / 3) && best < key.size())
+        reason += " (did you mean '" + join(rec->path, suggestion) + "'?)";
+      first = ConfigError(src.where(join(rec->path, key), mark) + ": " + reason);
+      first_line = line;
+    }
+  }
+  return first;
+}
+
+void require(bool ok, const Value& v, const std::string& reason) {
+  if (!ok) v.fail(reason);
+}
+double positive(const Value& v) {
+  const double x = v.number();
+  require(x > 0, v, "must be positive, got " + v.node().Scalar());
+  return x;
+}
+double non_negative(const Value& v) {
+  const double x = v.number();
+  require(x >= 0, v, "must not be negative, got " + v.node().Scalar());
+  return x;
+}
+long positive_long(const Value& v) {
+  const long long x = v.integer();
+  require(x > 0, v, "must be a positive integer, got " + v.node().Scalar());
+  return static_cast<long>(x);
+}
+long non_negative_long(const Value& v) {
+  const long long x = v.integer();
+  require(x >= 0, v, "must not be negative, got " + v.node().Scalar());
+  return static_cast<long>(x);
+}
+
+int used_axes(int dimension) { return dimension == 2 ? 2 : 3; }
+const char* axis_name(int k) { return k == 0 ? "x" : k == 1 ? "y" : "z"; }
+
+// hi > lo on every axis the run uses.
+void check_box(const Value& hi_value, const Vec3& lo, const Vec3& hi, int dimension) {
+  for (int k = 0; k < used_axes(dimension); ++k)
+    if (!(hi[k] > lo[k]))
+      hi_value.fail(std::string("hi must be greater than lo on ") + axis_name(k) + " (lo " + std::to_string(lo[k]) + ", hi " +
+                    std::to_string(hi[k]) + ")");
+}
+
+class Parser {
+ public:
+  explicit Parser(Source& src) : src_(src) {}
+
+  CaseConfig parse(const YAML::Node& root_node) {
+    CaseConfig cfg;
+    cfg.file = src_.file;
+    const Value root_value(&src_, root_node, "");
+    if (!root_node.IsMap()) throw ConfigError(src_.file + ": the case file must be a YAML map of sections, got " + describe(root_node));
+    const Map root = root_value.map();
+
+    if (auto v = root.get("dimension")) {
+      const long long d = v->integer();
+      if (d != 2 && d != 3) v->fail("must be 2 or 3, got " + v->node().Scalar());
+      cfg.dimension = static_cast<int>(d);
+    }
+    dim_ = cfg.dimension;
+    cfg.domain = domain(root.need("domain"));
+    cfg.time = time(root.need("time"));
+    if (auto v = root.get("gravity")) cfg.gravity = v->vec(dim_);
+    if (auto v = root.get("seed")) {
+      const long long s = v->integer();
+      require(s >= 0, *v, "must not be negative, got " + v->node().Scalar());
+      cfg.seed = static_cast<std::uint64_t>(s);
+    }
+    cfg.deterministic = root.boolean("deterministic", false);
+    cfg.materials = materials(root.need("materials"));
+    if (auto v = root.get("contact")) cfg.model = model(*v);
+    if (auto v = root.get("walls"))
+      for (const auto& item : v->sequence()) cfg.walls.push_back(wall(item, cfg));
+    if (auto v = root.get("particles"))
+      for (const auto& item : v->sequence()) cfg.particles.push_back(particle_block(item, cfg));
+    std::optional<Value> inter = root.get("interactions");
+    if (inter)
+      for (const auto& item : inter->sequence()) cfg.interactions.push_back(interaction(item, cfg));
+    if (auto v = root.get("neighbor")) {
+      const Map m = v->map();
+      if (auto s = m.get("skin")) cfg.neighbor.skin = non_negative(*s);
+      m.done();
+    }
+    if (auto v = root.get("output")) cfg.output = output(*v);
+    root.done();
+
+    check_pairs(cfg, inter, root);
+    check_list_particles(cfg);
+    return cfg;
+  }
+
+ private:
+  Source& src_;
+  int dim_ = 3;
+  std::vector<Value> block_values_;  // particles.N, kept for messages of the cross-block checks
+  std::vector<Value> wall_values_;
+
+  DomainConfig domain(const Value& v) {
+    const Map m = v.map();
+    DomainConfig d;
+    d.lo = m.need("lo").vec(dim_, true);
+    const Value hi = m.need("hi");
+    d.hi = hi.vec(dim_, true);
+    if (auto p = m.get("periodic")) {
+      const auto items = p->sequence();
+      if (!(items.size() == 3 || (dim_ == 2 && items.size() == 2)))
+        p->fail("expected " + std::string(dim_ == 2 ? "2 or 3" : "3") + " booleans, got " + std::to_string(items.size()));
+      for (std::size_t k = 0; k < items.size(); ++k) d.periodic[k] = items[k].boolean();
+      if (dim_ == 2 && d.periodic[2]) items[2].fail("a 2-D run cannot be periodic in z");
+    }
+    m.done();
+    check_box(hi, d.lo, d.hi, dim_);
+    return d;
+  }
+
+  TimeConfig time(const Value& v) {
+    const Map m = v.map();
+    TimeConfig t;
+    const auto end = m.get("end");
+    const auto steps = m.get("steps");
+    if (end) t.end = positive(*end);
+    if (steps) t.steps = positive_long(*steps);
+    if (auto dt = m.get("dt")) {
+      if (!(dt->is_scalar() && dt->node().Scalar() == "auto")) t.dt = positive(*dt);
+    }
+    if (auto f = m.get("dt_fraction")) {
+      t.dt_fraction_rayleigh = positive(*f);
+      require(t.dt_fraction_rayleigh <= 1.0, *f, "must be in (0, 1], got " + f->node().Scalar());
+    }
+    if (auto c = m.get("collision_steps")) t.collision_steps = positive(*c);
+    if (auto s = m.get("max_impact_speed")) t.max_impact_speed = positive(*s);
+    t.force_dt = m.boolean("force_dt", false);
+    m.done();
+    if (end && steps) steps->fail("give either time.end or time.steps, not both");
+    if (!end && !steps) src_.fail(join(m.path(), "end"), v.node().Mark(), "missing required key (give time.end or time.steps)");
+    return t;
+  }
+
+  std::vector<MaterialConfig> materials(const Value& v) {
+    const Map m = v.map();
+    std::vector<MaterialConfig> out;
+    for (const auto& [name, value] : m.entries()) {
+      const Map p = value.map();
+      MaterialConfig mat;
+      mat.name = name;
+      mat.material.youngs_modulus = positive(p.need("youngs_modulus"));
+      const Value nu = p.need("poisson_ratio");
+      mat.material.poisson_ratio = nu.number();
+      require(mat.material.poisson_ratio > -1.0 && mat.material.poisson_ratio < 0.5, nu,
+              "must be in (-1, 0.5), got " + nu.node().Scalar());
+      mat.material.density = positive(p.need("density"));
+      p.done();
+      out.push_back(mat);
+    }
+    m.done();
+    if (out.empty()) v.fail("at least one material is required");
+    return out;
+  }
+
+  contact::ModelOptions model(const Value& v) {
+    const Map m = v.map();
+    contact::ModelOptions o;
+    if (auto lf = m.get("limit_force")) {
+      const std::string s = lf->choice({"hertz", "net", "hertz_pulloff"});
+      o.limit_force = s == "hertz" ? contact::LimitForce::hertz
+                      : s == "net" ? contact::LimitForce::net
+                                   : contact::LimitForce::hertz_pulloff;
+    }
+    if (auto t = m.get("tension"))
+      o.tension = t->choice({"clipped", "allowed"}) == "clipped" ? contact::Tension::clipped : contact::Tension::allowed;
+    m.done();
+    return o;
+  }
+
+  std::string material_name(const Value& v, const CaseConfig& cfg) {
+    const std::string name = v.string();
+    if (cfg.material_index(name) < 0) {
+      std::string list;
+      for (const auto& mat : cfg.materials) list += (list.empty() ? "" : ", ") + mat.name;
+      v.fail("unknown material '" + name + "' (defined: " + list + ")");
+    }
+    return name;
+  }
+
+  InteractionConfig interaction(const Value& v, const CaseConfig& cfg) {
+    const Map m = v.map();
+    InteractionConfig it;
+    const Value names = m.need("materials");
+    const auto items = names.sequence();
+    if (items.size() != 2) names.fail("expected two material names [a, b], got " + std::to_string(items.size()));
+    it.a = material_name(items[0], cfg);
+    it.b = material_name(items[1], cfg);
+    const Value e = m.need("restitution");
+    it.input.restitution = e.number();
+    require(it.input.restitution > 0 && it.input.restitution <= 1.0, e, "must be in (0, 1], got " + e.node().Scalar());
+    it.input.friction = non_negative(m.need("friction"));
+    if (auto r = m.get("rolling_friction")) it.input.rolling_friction = non_negative(*r);
+    if (auto w = m.get("cohesion_energy")) it.input.cohesion_energy = non_negative(*w);
+    if (auto z = m.get("rolling_damping_ratio")) it.input.rolling_damping_ratio = non_negative(*z);
+    it.input.tangential_damping = m.boolean("tangential_damping", true);
+    m.done();
+    for (const auto& other : cfg.interactions)
+      if ((other.a == it.a && other.b == it.b) || (other.a == it.b && other.b == it.a))
+        names.fail("the pair (" + it.a + ", " + it.b + ") is defined twice");
+    return it;
+  }
+
+  fs::path resolve(const std::string& file) const {
+    const fs::path p(file);
+    return (p.is_absolute() ? p : src_.base_dir / p).lexically_normal();
+  }
+
+  WallConfig wall(const Value& v, const CaseConfig& cfg) {
+    const std::size_t index = wall_values_.size();
+    wall_values_.push_back(v);
+    const Map m = v.map();
+    WallConfig w;
+    const Value type = m.need("type");
+    w.source = type.choice({"plane", "box", "polyline", "polygon", "stl"});
+    const auto only_in = [&](int d) {
+      if (dim_ != d) type.fail("a '" + w.source + "' wall is for " + std::to_string(d) + "-D cases only");
+    };
+    w.wall.name = w.source + std::to_string(index);
+    if (auto n = m.get("name")) w.wall.name = n->string();
+    w.wall.material = cfg.material_index(material_name(m.need("material"), cfg));
+    if (auto vel = m.get("velocity")) w.wall.velocity = vel->vec(dim_);
+    if (auto r = m.get("remove_at")) w.wall.remove_at = non_negative(*r);
+    // std::invalid_argument from the geometry builders becomes a message on the wall's key.
+    const auto build = [&](const Value& at, auto&& make) {
+      try {
+        make();
+      } catch (const std::invalid_argument& e) {
+        at.fail(e.what());
+      }
+    };
+    if (w.source == "plane") {
+      const Vec3 point = m.need("point").vec(dim_);
+      const Value nv = m.need("normal");
+      Vec3 normal = nv.vec(dim_);
+      if (normal.norm() == 0.0) nv.fail("the normal must not be the zero vector");
+      normal.normalize();
+      build(nv, [&] { w.wall.primitives.push_back(geometry::make_plane(point, normal)); });
+    } else if (w.source == "box") {
+      const Vec3 lo = m.need("lo").vec(dim_);
+      const Value hv = m.need("hi");
+      const Vec3 hi = hv.vec(dim_);
+      check_box(hv, lo, hi, dim_);
+      const bool inside = m.boolean("inside", true);
+      build(hv, [&] { w.wall.primitives = geometry::make_box(lo, hi, inside, dim_); });
+    } else if (w.source == "polyline") {
+      only_in(2);
+      const Value pv = m.need("points");
+      const std::vector<Vec3> points = pv.vec_list(dim_);
+      if (points.size() < 2) pv.fail("a polyline needs at least 2 points, got " + std::to_string(points.size()));
+      const bool closed = m.boolean("closed", false);
+      const std::size_t n = closed ? points.size() : points.size() - 1;
+      for (std::size_t i = 0; i < n; ++i) {
+        const Vec3& a = points[i];
+        const Vec3& b = points[(i + 1) % points.size()];
+        if ((b - a).norm() == 0.0) pv.fail("segment " + std::to_string(i) + " has zero length (repeated point)");
+        build(pv, [&] { w.wall.primitives.push_back(geometry::make_segment(a, b)); });
+      }
+    } else if (w.source == "polygon") {
+      only_in(3);
+      const Value pv = m.need("vertices");
+      const std::vector<Vec3> vertices = pv.vec_list(dim_);
+      if (vertices.size() < 3) pv.fail("a polygon needs at least 3 vertices, got " + std::to_string(vertices.size()));
+      build(pv, [&] { w.wall.primitives.push_back(geometry::make_polygon(vertices)); });
+    } else {  // stl
+      only_in(3);
+      const Value fv = m.need("file");
+      const std::string path = resolve(fv.string()).string();
+      w.path = path;
+      geometry::StlTransform tr;
+      if (auto s = m.get("scale")) tr.scale = positive(*s);
+      if (auto t = m.get("translate")) tr.translate = t->vec(dim_);
+      try {
+        w.wall.primitives = geometry::read_stl(path, tr);
+      } catch (const std::exception& e) {
+        const std::string msg = e.what();
+        fv.fail(msg.find(path) == std::string::npos ? "'" + path + "': " + msg : msg);
+      }
+      if (w.wall.primitives.empty()) fv.fail("'" + path + "' holds no triangles");
+    }
+    m.done();
+    return w;
+  }
+
+  // Region lo/hi of a generator, inside the domain on non-periodic axes.
+  void region(const Map& block, ParticleBlockConfig& b, const CaseConfig& cfg) {
+    const Value rv = block.need("region");
+    const Map r = rv.map();
+    b.region_lo = r.need("lo").vec(dim_);
+    const Value hv = r.need("hi");
+    b.region_hi = hv.vec(dim_);
+    r.done();
+    check_box(hv, b.region_lo, b.region_hi, dim_);
+    const double tol = 1e-12 * (cfg.domain.hi - cfg.domain.lo).norm();
+    for (int k = 0; k < used_axes(dim_); ++k)
+      if (!cfg.domain.periodic[static_cast<std::size_t>(k)] &&
+          (b.region_lo[k] < cfg.domain.lo[k] - tol || b.region_hi[k] > cfg.domain.hi[k] + tol))
+        rv.fail(std::string("the region reaches outside the domain on ") + axis_name(k));
+  }
+
+  ParticleBlockConfig particle_block(const Value& v, const CaseConfig& cfg) {
+    block_values_.push_back(v);
+    const Map m = v.map();
+    ParticleBlockConfig b;
+    const Value type = m.need("type");
+    b.kind = type.choice({"list", "lattice", "random_fill", "lammps_data"});
+    b.material = material_name(m.need("material"), cfg);
+    if (b.kind == "list") {
+      const Value pv = m.need("positions");
+      b.positions = pv.vec_list(dim_);
+      if (b.positions.empty()) pv.fail("at least one position is required");
+      if (auto vv = m.get("velocities")) {
+        b.velocities = vv->vec_list(dim_);
+        if (b.velocities.size() != b.positions.size())
+          vv->fail("expected one velocity per position (" + std::to_string(b.positions.size()) + "), got " +
+                   std::to_string(b.velocities.size()));
+      }
+      const auto radius = m.get("radius");
+      const auto radii = m.get("radii");
+      if (radius && radii) radii->fail("give either radius or radii, not both");
+      if (!radius && !radii) src_.fail(join(m.path(), "radius"), v.node().Mark(), "missing required key (give radius or radii)");
+      if (radius) {
+        b.radius = positive(*radius);
+        b.radii.assign(b.positions.size(), b.radius);
+      } else {
+        const auto items = radii->sequence();
+        if (items.size() != b.positions.size())
+          radii->fail("expected one radius per position (" + std::to_string(b.positions.size()) + "), got " +
+                      std::to_string(items.size()));
+        for (const auto& item : items) b.radii.push_back(positive(item));
+        b.radius = *std::max_element(b.radii.begin(), b.radii.end());
+      }
+    } else if (b.kind == "lattice" || b.kind == "random_fill") {
+      b.radius = positive(m.need("radius"));
+      region(m, b, cfg);
+      if (b.kind == "lattice") {
+        const Value sv = m.need("spacing");
+        b.spacing = positive(sv);
+        require(b.spacing >= 2.0 * b.radius, sv, "must be at least the diameter " + std::to_string(2.0 * b.radius) + " (particles would overlap)");
+        if (auto j = m.get("jitter")) b.jitter = non_negative(*j);
+      } else {
+        b.count = static_cast<std::size_t>(positive_long(m.need("count")));
+      }
+      if (auto s = m.get("seed")) {
+        const long long seed = s->integer();
+        require(seed >= 0, *s, "must not be negative, got " + s->node().Scalar());
+        b.seed = static_cast<std::uint64_t>(seed);
+      }
+      if (auto vel = m.get("velocity")) b.velocity = vel->vec(dim_);
+    } else {  // lammps_data
+      const Value fv = m.need("file");
+      const fs::path path = resolve(fv.string());
+      std::error_code ec;
+      if (!fs::is_regular_file(path, ec)) fv.fail("cannot open '" + path.string() + "'");
+      b.path = path.string();
+    }
+    m.done();
+    return b;
+  }
+
+  OutputConfig output(const Value& v) {
+    const Map m = v.map();
+    OutputConfig o;
+    if (auto t = m.get("thermo_every")) o.thermo_every = positive_long(*t);
+    if (auto s = m.get("snapshot_every")) o.snapshot_every = non_negative_long(*s);
+    if (auto tv = m.get("track")) {
+      const Map t = tv->map();
+      if (auto ids = t.get("ids"))
+        for (const auto& id : ids->sequence()) o.track_ids.push_back(non_negative_long(id));
+      if (auto e = t.get("every")) o.track_every = positive_long(*e);
+      t.done();
+    }
+    o.final_state = m.boolean("final_state", true);
+    if (auto t = m.get("timed_from_step")) o.timed_from_step = non_negative_long(*t);
+    m.done();
+    return o;
+  }
+
+  // Every pair of materials that can meet needs an interaction: particle-particle for all
+  // particle materials, particle-wall for each particle material with each wall material.
+  void check_pairs(const CaseConfig& cfg, const std::optional<Value>& inter, const Map& root) const {
+    std::vector<std::string> particle_mats, wall_mats;
+    const auto add = [](std::vector<std::string>& list, const std::string& name) {
+      if (std::find(list.begin(), list.end(), name) == list.end()) list.push_back(name);
+    };
+    for (const auto& b : cfg.particles) add(particle_mats, b.material);
+    for (const auto& w : cfg.walls) add(wall_mats, cfg.materials[static_cast<std::size_t>(w.wall.material)].name);
+    const auto missing = [&](const std::string& a, const std::string& b, const std::string& what) {
+      const std::string reason = "no interaction for the pair (" + a + ", " + b + "): " + what + " can meet";
+      if (inter) inter->fail(reason);
+      src_.fail(join(root.path(), "interactions"), YAML::Mark::null_mark(), "missing required key: " + reason);
+    };
+    for (std::size_t i = 0; i < particle_mats.size(); ++i)
+      for (std::size_t j = i; j < particle_mats.size(); ++j)
+        if (!cfg.interaction(particle_mats[i], particle_mats[j]))
+          missing(particle_mats[i], particle_mats[j], "particles of these materials");
+    for (const auto& p : particle_mats)
+      for (const auto& w : wall_mats)
+        if (!cfg.interaction(p, w)) missing(p, w, "particles of '" + p + "' and walls of '" + w + "'");
+  }
+
+  // Explicit particles must lie inside the domain (non-periodic axes) and must not overlap.
+  void check_list_particles(const CaseConfig& cfg) const {
+    struct Item {
+      Vec3 x;
+      double r;
+      std::size_t block, index;
+    };
+    std::vector<Item> items;
+    for (std::size_t bi = 0; bi < cfg.particles.size(); ++bi) {
+      const auto& b = cfg.particles[bi];
+      if (b.kind != "list") continue;
+      for (std::size_t i = 0; i < b.positions.size(); ++i) items.push_back({b.positions[i], b.radii[i], bi, i});
+    }
+    const auto name = [&](const Item& it) {
+      return join(block_values_[it.block].path(), "positions." + std::to_string(it.index));
+    };
+    const auto position_value = [&](const Item& it) {
+      const YAML::Node positions = block_values_[it.block].node()["positions"];
+      return Value(&src_, positions[it.index], name(it));
+    };
+    for (const auto& it : items)
+      for (int k = 0; k < used_axes(dim_); ++k) {
+        if (cfg.domain.periodic[static_cast<std::size_t>(k)]) continue;
+        if (it.x[k] - it.r < cfg.domain.lo[k] || it.x[k] + it.r > cfg.domain.hi[k])
+          position_value(it).fail(std::string("the particle (radius ") + std::to_string(it.r) + ") reaches outside the domain on " +
+                                  axis_name(k));
+      }
+    // Sweep along x so that only particles whose x-extents overlap are compared.
+    std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.x.x() - a.r < b.x.x() - b.r; });
+    for (std::size_t i = 0; i < items.size(); ++i)
+      for (std::size_t j = i + 1; j < items.size() && items[j].x.x() - items[j].r < items[i].x.x() + items[i].r; ++j) {
+        const double reach = items[i].r + items[j].r;
+        // Touching (distance equal to the sum of radii, up to rounding) is allowed.
+        if ((items[i].x - items[j].x).norm() < reach * (1.0 - 1e-12)) {
+          const Item& a = (items[i].block < items[j].block || (items[i].block == items[j].block && items[i].index < items[j].index))
+                              ? items[i]
+                              : items[j];
+          const Item& b = &a == &items[i] ? items[j] : items[i];
+          position_value(b).fail("overlaps " + name(a) + " (distance " + std::to_string((a.x - b.x).norm()) +
+                                 " < sum of radii " + std::to_string(reach) + ")");
+        }
+      }
+  }
+};
+
+// Put each override into the tree: map keys (created when missing) or sequence indices.
+void apply_override(YAML::Node& root, const Override& o, Source& src) {
+  const std::string assignment = o.path + "=" + o.value;
+  const auto bad = [&](const std::string& reason) { throw ConfigError(src.file + ": --set " + assignment + ": " + reason); };
+  std::vector<std::string> segments;
+  std::stringstream ss(o.path);
+  for (std::string seg; std::getline(ss, seg, '.');) {
+    if (seg.empty()) bad("empty path segment");
+    segments.push_back(seg);
+  }
+  if (segments.empty() || o.path.back() == '.') bad("empty key path segment");
+  YAML::Node value;
+  try {
+    value = YAML::Load(o.value);
+  } catch (const YAML::Exception& e) {
+    bad("the value is not valid YAML: " + e.msg);
+  }
+  // Messages about anything at or below the first node this override made name the --set, not a line.
+  bool recorded = false;
+  const auto record = [&](const std::string& p) {
+    if (!recorded) src.created.emplace_back(p, assignment);
+    recorded = true;
+  };
+  YAML::Node cur;
+  cur.reset(root);  // reset, not assignment: assigning a yaml-cpp node overwrites what it refers to
+  std::string path;
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    const std::string& seg = segments[i];
+    const bool last = i + 1 == segments.size();
+    YAML::Node next;
+    if (cur.IsSequence()) {
+      std::size_t idx = 0;
+      const auto [end, ec] = std::from_chars(seg.data(), seg.data() + seg.size(), idx);
+      if (ec != std::errc() || end != seg.data() + seg.size()) bad("'" + path + "' is a sequence: expected an index, got '" + seg + "'");
+      if (idx >= cur.size()) bad("index " + seg + " is out of range ('" + path + "' has " + std::to_string(cur.size()) + " entries)");
+      path = join(path, std::to_string(idx));
+      if (last) {
+        record(path);
+        cur[idx] = value;
+        return;
+      }
+      next.reset(cur[idx]);
+    } else {
+      if (cur.IsScalar()) bad("'" + path + "' is a value, not a map");
+      if (!cur.IsMap()) cur = YAML::Node(YAML::NodeType::Map);  // an empty section ("neighbor:") becomes a map
+      path = join(path, seg);
+      if (last) {
+        record(path);
+        cur[seg] = value;
+        return;
+      }
+      if (!cur[seg].IsDefined() || cur[seg].IsNull()) {
+        record(path);
+        cur[seg] = YAML::Node(YAML::NodeType::Map);
+      }
+      next.reset(cur[seg]);
+    }
+    cur.reset(next);
+  }
+}
+
+// Rewrite file paths as absolute, so the resolved text reads the same from anywhere.
+void absolutise_paths(YAML::Node& root, const CaseConfig& cfg) {
+  for (std::size_t i = 0; i < cfg.walls.size(); ++i)
+    if (cfg.walls[i].source == "stl") {
+      YAML::Node w = root["walls"][i];
+      w["file"] = cfg.walls[i].path;
+    }
+  for (std::size_t i = 0; i < cfg.particles.size(); ++i)
+    if (cfg.particles[i].kind == "lammps_data") {
+      YAML::Node b = root["particles"][i];
+      b["file"] = cfg.particles[i].path;
+    }
+}
+
+CaseConfig parse_tree(YAML::Node root, Source& src, const std::vector<Override>& overrides) {
+  for (const auto& o : overrides) apply_override(root, o, src);
+  Parser parser(src);
+  CaseConfig cfg;
+  try {
+    cfg = parser.parse(root);
+  } catch (const ConfigError&) {
+    // A misspelt key often surfaces first as a missing one: report the misspelling instead.
+    if (auto unknown = unknown_key(src, true)) throw *unknown;
+    throw;
+  }
+  if (auto unknown = unknown_key(src, false)) throw *unknown;
+  absolutise_paths(root, cfg);
+  YAML::Emitter out;
+  out << root;
+  cfg.text = std::string(out.c_str()) + "\n";
+  return cfg;
+}
+
+CaseConfig parse_with(const std::string& file, const std::function<YAML::Node()>& load, const std::vector<Override>& overrides) {
+  Source src;
+  src.file = file;
+  std::error_code ec;
+  const fs::path parent = fs::path(file).parent_path();
+  src.base_dir = fs::absolute(parent.empty() ? fs::path(".") : parent, ec).lexically_normal();
+  YAML::Node root;
+  try {
+    root = load();
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(file + ": cannot open the case file");
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(file + " (line " + std::to_string(e.mark.line + 1) + "): YAML syntax error: " + e.msg);
+  }
+  return parse_tree(root, src, overrides);
+}
+
+}  // namespace
+
+CaseConfig load_case(const std::string& path, const std::vector<Override>& overrides) {
+  return parse_with(path, [&] { return YAML::LoadFile(path); }, overrides);
+}
+
+CaseConfig parse_case(const std::string& yaml_text, const std::string& name, const std::vector<Override>& overrides) {
+  return parse_with(name, [&] { return YAML::Load(yaml_text); }, overrides);
+}
+
+Override parse_override(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw ConfigError("--set " + assignment + ": expected KEY.PATH=VALUE (e.g. time.end=0.5)");
+  return Override{assignment.substr(0, eq), assignment.substr(eq + 1)};
+}
+
+}  // namespace sandshot::io

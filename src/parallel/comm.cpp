@@ -1,0 +1,306 @@
+#include <sandshot/parallel/comm.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <set>
+#include <stdexcept>
+
+namespace sandshot::parallel {
+namespace {
+
+template <class T>
+void put(std::vector<char>& buf, const T& value) {
+  const std::size_t at = buf.size();
+  buf.resize(at + sizeof(T));
+  std::memcpy(buf.data() + at, &value, sizeof(T));
+}
+template <class T>
+T get(const char*& cursor) {
+  T value;
+  std::memcpy(static_cast<void*>(&value), cursor, sizeof(T));
+  cursor += sizeof(T);
+  return value;
+}
+
+// Exchange byte buffers with a fixed, symmetric set of partner ranks (ascending).
+void exchange(MPI_Comm comm, const std::vector<int>& ranks, std::vector<std::vector<char>>& send,
+              std::vector<std::vector<char>>& recv, bool sizes_known) {
+  const std::size_t n = ranks.size();
+  std::vector<MPI_Request> req;
+  req.reserve(2 * n);
+  if (!sizes_known) {
+    std::vector<unsigned long> out(n), in(n);
+    for (std::size_t k = 0; k < n; ++k) out[k] = send[k].size();
+    for (std::size_t k = 0; k < n; ++k) {
+      req.emplace_back();
+      MPI_Irecv(&in[k], 1, MPI_UNSIGNED_LONG, ranks[k], 11, comm, &req.back());
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      req.emplace_back();
+      MPI_Isend(&out[k], 1, MPI_UNSIGNED_LONG, ranks[k], 11, comm, &req.back());
+    }
+    MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+    req.clear();
+    for (std::size_t k = 0; k < n; ++k) recv[k].resize(in[k]);
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    req.emplace_back();
+    MPI_Irecv(recv[k].data(), static_cast<int>(recv[k].size()), MPI_BYTE, ranks[k], 12, comm, &req.back());
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    req.emplace_back();
+    MPI_Isend(send[k].data(), static_cast<int>(send[k].size()), MPI_BYTE, ranks[k], 12, comm, &req.back());
+  }
+  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+}
+
+}  // namespace
+
+MigrateStats Comm::migrate(ParticleStore& p, neighbor::HistoryRecords& records) {
+  if (p.n_ghost != 0) p.clear_ghosts();
+  MigrateStats stats;
+  const Vec3 lo = dec_.lo(), hi = dec_.hi(), len = dec_.length();
+  const int dims = dec_.dimension() == 2 ? 2 : 3;
+  const int nranks = dec_.size(), me = dec_.rank();
+  std::vector<std::vector<char>> out(static_cast<std::size_t>(nranks));
+  std::vector<char> keep(p.n_local, 1);
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    Vec3& x = p.x[i];
+    bool inside = true;
+    for (int d = 0; d < dims; ++d) {
+      if (dec_.periodic()[d]) {
+        // Wrap into [lo, hi): a step moves a particle far less than a period.
+        if (x[d] >= hi[d]) x[d] -= len[d];
+        else if (x[d] < lo[d]) x[d] += len[d];
+        if (x[d] >= hi[d] || x[d] < lo[d]) x[d] = lo[d] + std::fmod(std::fmod(x[d] - lo[d], len[d]) + len[d], len[d]);
+      } else if (x[d] < lo[d] || x[d] > hi[d] || !std::isfinite(x[d])) {
+        inside = false;
+      }
+    }
+    if (!inside) {
+      keep[i] = 0;
+      ++stats.lost;
+      continue;
+    }
+    const int dest = dec_.owner(dec_.block_of(x));
+    if (dest == me) continue;
+    keep[i] = 0;
+    ++stats.sent;
+    auto& buf = out[static_cast<std::size_t>(dest)];
+#define SANDSHOT_PUT_FIELD(type, name, unit, meaning) put(buf, p.name[i]);
+    SANDSHOT_PARTICLE_FIELDS(SANDSHOT_PUT_FIELD)
+#undef SANDSHOT_PUT_FIELD
+    const auto idx = static_cast<Index>(i);
+    put(buf, static_cast<std::uint32_t>(records.count(idx)));
+    for (Index r = records.offset[idx]; r < records.offset[idx + 1]; ++r) {
+      put(buf, records.partner_key[r]);
+      put(buf, records.history[r]);
+    }
+  }
+  // Keep the records of the particles that stay, in their new local order.
+  {
+    std::vector<Index> order;
+    for (std::size_t i = 0; i < p.n_local; ++i)
+      if (keep[i]) order.push_back(static_cast<Index>(i));
+    records.permute(order);
+  }
+  p.compact_locals(keep);
+  if (nranks > 1) {
+    std::vector<int> send_counts(static_cast<std::size_t>(nranks)), recv_counts(static_cast<std::size_t>(nranks));
+    for (int r = 0; r < nranks; ++r) send_counts[r] = static_cast<int>(out[r].size());
+    MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, dec_.comm());
+    std::vector<int> sdispl(static_cast<std::size_t>(nranks) + 1, 0), rdispl(static_cast<std::size_t>(nranks) + 1, 0);
+    for (int r = 0; r < nranks; ++r) {
+      sdispl[r + 1] = sdispl[r] + send_counts[r];
+      rdispl[r + 1] = rdispl[r] + recv_counts[r];
+    }
+    std::vector<char> sendbuf(static_cast<std::size_t>(sdispl[nranks])), recvbuf(static_cast<std::size_t>(rdispl[nranks]));
+    for (int r = 0; r < nranks; ++r)
+      if (!out[r].empty()) std::memcpy(sendbuf.data() + sdispl[r], out[r].data(), out[r].size());
+    MPI_Alltoallv(sendbuf.data(), send_counts.data(), sdispl.data(), MPI_BYTE, recvbuf.data(), recv_counts.data(),
+                  rdispl.data(), MPI_BYTE, dec_.comm());
+    const char* cur = recvbuf.data();
+    const char* end = recvbuf.data() + recvbuf.size();
+    while (cur < end) {
+      const std::size_t i = p.n_local;
+      p.resize(i + 1);
+      p.n_local = i + 1;
+#define SANDSHOT_GET_FIELD(type, name, unit, meaning) p.name[i] = get<type>(cur);
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_GET_FIELD)
+#undef SANDSHOT_GET_FIELD
+      p.image_shift[i] = Vec3::Zero();
+      const auto nrec = get<std::uint32_t>(cur);
+      for (std::uint32_t r = 0; r < nrec; ++r) {
+        records.partner_key.push_back(get<GlobalId>(cur));
+        records.history.push_back(get<contact::ContactHistory>(cur));
+      }
+      records.offset.push_back(static_cast<Index>(records.partner_key.size()));
+      ++stats.received;
+    }
+  }
+  return stats;
+}
+
+void Comm::build_ghosts(ParticleStore& p) {
+  if (p.n_ghost != 0) p.clear_ghosts();
+  const int me = dec_.rank();
+  // Which (rank, shift) targets each of my blocks has.
+  std::map<int, Target> by_rank;
+  std::vector<std::pair<int, Vec3>> nbrs;
+  std::map<int, std::vector<std::pair<int, Vec3>>> block_targets;  // my block -> (rank, shift) list
+  std::vector<int> block(p.n_local);
+  for (std::size_t i = 0; i < p.n_local; ++i) block[i] = dec_.block_of(p.x[i]);
+  std::set<int> partner_ranks;
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    auto [it, fresh] = block_targets.try_emplace(block[i]);
+    if (!fresh) continue;
+    dec_.neighbours(block[i], nbrs);
+    for (const auto& [nb, s] : nbrs) {
+      const int dest = dec_.owner(nb);
+      if (dest == me && s.squaredNorm() == 0.0) continue;
+      const Vec3 shift = -s;
+      bool dup = false;
+      for (const auto& t : it->second) dup = dup || (t.first == dest && t.second == shift);
+      if (!dup) it->second.emplace_back(dest, shift);
+    }
+  }
+  for (std::size_t i = 0; i < p.n_local; ++i)
+    for (const auto& [dest, shift] : block_targets[block[i]]) {
+      Target& t = by_rank[dest];
+      t.rank = dest;
+      t.index.push_back(static_cast<Index>(i));
+      t.shift.push_back(shift);
+    }
+  // Partners are symmetric: a rank I send ghosts to has blocks next to mine, so it sends to me too
+  // (possibly nothing). Collect all ranks owning blocks adjacent to any of my blocks.
+  for (std::size_t b = 0; b < dec_.block_count(); ++b) {
+    if (dec_.owner(static_cast<int>(b)) != me) continue;
+    dec_.neighbours(static_cast<int>(b), nbrs);
+    for (const auto& [nb, s] : nbrs) {
+      const int r = dec_.owner(nb);
+      if (r != me) partner_ranks.insert(r);
+    }
+  }
+  send_.clear();
+  for (auto& [r, t] : by_rank) {
+    if (r != me) partner_ranks.insert(r);
+    send_.push_back(std::move(t));
+  }
+  // Self-copies (periodic images on this rank) are handled in rank order like the others.
+  partners_.assign(partner_ranks.begin(), partner_ranks.end());
+  const std::vector<int>& ranks = partners_;
+  std::vector<std::vector<char>> sbuf(ranks.size()), rbuf(ranks.size());
+  const Target* self = nullptr;
+  for (const Target& t : send_) {
+    if (t.rank == me) {
+      self = &t;
+      continue;
+    }
+    const auto k = static_cast<std::size_t>(std::lower_bound(ranks.begin(), ranks.end(), t.rank) - ranks.begin());
+    auto& buf = sbuf[k];
+    for (std::size_t m = 0; m < t.index.size(); ++m) {
+      const auto i = static_cast<std::size_t>(t.index[m]);
+#define SANDSHOT_PUT_GHOST(name) put(buf, p.name[i]);
+      SANDSHOT_GHOST_BUILD_FIELDS(SANDSHOT_PUT_GHOST)
+#undef SANDSHOT_PUT_GHOST
+      put(buf, t.shift[m]);
+    }
+  }
+  if (!ranks.empty()) exchange(dec_.comm(), ranks, sbuf, rbuf, false);
+  // Unpack in ascending source rank, self at its place in that order.
+  recv_rank_.clear();
+  recv_count_.clear();
+  auto append_self = [&]() {
+    if (!self) return;
+    const std::size_t base = p.size();
+    p.resize(base + self->index.size());
+    for (std::size_t m = 0; m < self->index.size(); ++m) {
+      const auto i = static_cast<std::size_t>(self->index[m]);
+      const std::size_t g = base + m;
+#define SANDSHOT_COPY_GHOST(name) p.name[g] = p.name[i];
+      SANDSHOT_GHOST_BUILD_FIELDS(SANDSHOT_COPY_GHOST)
+#undef SANDSHOT_COPY_GHOST
+      p.image_shift[g] = self->shift[m];
+      p.force[g] = Vec3::Zero();
+      p.torque[g] = Vec3::Zero();
+    }
+    p.n_ghost += self->index.size();
+    recv_rank_.push_back(me);
+    recv_count_.push_back(self->index.size());
+  };
+  bool self_done = false;
+  for (std::size_t k = 0; k < ranks.size(); ++k) {
+    if (!self_done && ranks[k] > me) {
+      append_self();
+      self_done = true;
+    }
+    const char* cur = rbuf[k].data();
+    const char* end = cur + rbuf[k].size();
+    std::size_t count = 0;
+    while (cur < end) {
+      const std::size_t g = p.size();
+      p.resize(g + 1);
+#define SANDSHOT_GET_GHOST(name) p.name[g] = get<std::decay_t<decltype(p.name[g])>>(cur);
+      SANDSHOT_GHOST_BUILD_FIELDS(SANDSHOT_GET_GHOST)
+#undef SANDSHOT_GET_GHOST
+      p.image_shift[g] = get<Vec3>(cur);
+      p.force[g] = Vec3::Zero();
+      p.torque[g] = Vec3::Zero();
+      ++p.n_ghost;
+      ++count;
+    }
+    recv_rank_.push_back(ranks[k]);
+    recv_count_.push_back(count);
+  }
+  if (!self_done) append_self();
+  recv_total_ = p.n_ghost;
+}
+
+void Comm::update_ghosts(ParticleStore& p) {
+  const int me = dec_.rank();
+  const std::vector<int>& ranks = partners_;
+  std::vector<std::vector<char>> sbuf(ranks.size()), rbuf(ranks.size());
+  for (const Target& t : send_) {
+    if (t.rank == me) continue;
+    const auto k = static_cast<std::size_t>(std::lower_bound(ranks.begin(), ranks.end(), t.rank) - ranks.begin());
+    auto& buf = sbuf[k];
+    buf.reserve(t.index.size() * ghost_update_bytes_per_particle());
+    for (const Index i : t.index) {
+#define SANDSHOT_PUT_UPDATE(name) put(buf, p.name[static_cast<std::size_t>(i)]);
+      SANDSHOT_GHOST_UPDATE_FIELDS(SANDSHOT_PUT_UPDATE)
+#undef SANDSHOT_PUT_UPDATE
+    }
+  }
+  for (std::size_t k = 0; k < ranks.size(); ++k) {
+    std::size_t count = 0;
+    for (std::size_t m = 0; m < recv_rank_.size(); ++m)
+      if (recv_rank_[m] == ranks[k]) count = recv_count_[m];
+    rbuf[k].resize(count * ghost_update_bytes_per_particle());
+  }
+  if (!ranks.empty()) exchange(dec_.comm(), ranks, sbuf, rbuf, true);
+  std::size_t g = p.n_local;
+  for (std::size_t m = 0; m < recv_rank_.size(); ++m) {
+    if (recv_rank_[m] == me) {
+      for (const Target& t : send_)
+        if (t.rank == me)
+          for (std::size_t q = 0; q < t.index.size(); ++q, ++g) {
+            const auto i = static_cast<std::size_t>(t.index[q]);
+#define SANDSHOT_COPY_UPDATE(name) p.name[g] = p.name[i];
+            SANDSHOT_GHOST_UPDATE_FIELDS(SANDSHOT_COPY_UPDATE)
+#undef SANDSHOT_COPY_UPDATE
+          }
+      continue;
+    }
+    const auto k = static_cast<std::size_t>(std::lower_bound(ranks.begin(), ranks.end(), recv_rank_[m]) - ranks.begin());
+    const char* cur = rbuf[k].data();
+    for (std::size_t q = 0; q < recv_count_[m]; ++q, ++g) {
+#define SANDSHOT_GET_UPDATE(name) p.name[g] = get<std::decay_t<decltype(p.name[g])>>(cur);
+      SANDSHOT_GHOST_UPDATE_FIELDS(SANDSHOT_GET_UPDATE)
+#undef SANDSHOT_GET_UPDATE
+    }
+  }
+}
+
+}  // namespace sandshot::parallel
