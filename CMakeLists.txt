@@ -36,6 +36,7 @@ add_library(sandshot_lib
   src/neighbor/neighbor_list.cpp
   src/parallel/decomposition.cpp
   src/parallel/comm.cpp
+  src/parallel/invariants.cpp
   src/io/config.cpp
   src/io/lammps_data.cpp
   src/io/thermo.cpp

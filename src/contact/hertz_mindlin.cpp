@@ -15,6 +15,7 @@ PairLaw PairLaw::make(const Material& a, const Material& b, const PairInput& in,
   if (!(in.friction >= 0.0)) throw std::invalid_argument("friction must be >= 0");
   if (!(in.rolling_friction >= 0.0)) throw std::invalid_argument("rolling friction must be >= 0");
   if (!(in.cohesion_energy >= 0.0)) throw std::invalid_argument("cohesion energy must be >= 0");
+  if (!(in.rolling_damping_ratio >= 0.0)) throw std::invalid_argument("rolling damping ratio must be >= 0");
   PairLaw law;
   const double na = a.poisson_ratio, nb = b.poisson_ratio;
   law.e_eq = 1.0 / ((1 - na * na) / a.youngs_modulus + (1 - nb * nb) / b.youngs_modulus);
@@ -25,6 +26,8 @@ PairLaw PairLaw::make(const Material& a, const Material& b, const PairInput& in,
   // Same form as the normal dashpot with the tangential stiffness: EDEM/LIGGGHTS write both as
   // 2 sqrt(5/6) beta sqrt(m S); our normal alpha sqrt(m K_n) delta^(1/4) equals alpha sqrt(2/3) sqrt(m S_n).
   law.damping_tangential = in.tangential_damping ? law.damping_normal * std::sqrt(2.0 / 3.0) : 0.0;
+  law.damping_normal_scaled = law.damping_normal * std::sqrt(4.0 / 3.0 * law.e_eq);
+  law.damping_tangential_scaled = law.damping_tangential * std::sqrt(8.0 * law.g_eq);
   law.friction = in.friction;
   law.rolling_friction = in.rolling_friction;
   law.rolling_damping_ratio = in.rolling_damping_ratio;

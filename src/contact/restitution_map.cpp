@@ -24,7 +24,10 @@ ImpactOutcome scaled_impact(double alpha, Tension tension) {
   };
   const double h = 2.0e-4;
   double u = 0, w = 1, t = 0;
-  for (long step = 0; step < 200000000L; ++step) {
+  // With tension allowed and strong damping the overlap creeps back towards zero without ever
+  // separating (e = 0); any impact that separates does so within a few tens of t*.
+  const double give_up = 80.0;
+  for (long step = 0; t < give_up; ++step) {
     const double k1u = w, k1w = accel(u, w);
     const double k2u = w + 0.5 * h * k1w, k2w = accel(u + 0.5 * h * k1u, w + 0.5 * h * k1w);
     const double k3u = w + 0.5 * h * k2w, k3w = accel(u + 0.5 * h * k2u, w + 0.5 * h * k2w);
@@ -43,7 +46,7 @@ ImpactOutcome scaled_impact(double alpha, Tension tension) {
       return {-w, t + u / (-w)};
     }
   }
-  throw std::runtime_error("restitution map: impact did not end");
+  return {0.0, give_up};
 }
 
 }  // namespace
@@ -64,7 +67,7 @@ double damping_for_restitution(double e, Tension tension) {
   while (restitution_of_damping(hi, tension) > e) {
     lo = hi;
     hi *= 2.0;
-    if (hi > 1e6) throw std::runtime_error("restitution map: requested restitution too small");
+    if (hi > 1e6) throw std::invalid_argument("restitution map: requested restitution too small");
   }
   for (int it = 0; it < 60 && hi - lo > 1e-12 * hi; ++it) {
     const double mid = 0.5 * (lo + hi);

@@ -93,12 +93,14 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
 
   // Phase breakdown (max over ranks) in LAMMPS's "Section | min | avg | max | %varavg | %total" form.
   const auto& pt = sim.phase_times();
-  const double phases[6] = {pt.pairs, pt.walls, pt.neighbor, pt.comm, pt.integrate, pt.other};
-  const char* names[6] = {"Pair", "Walls", "Neigh", "Comm", "Modify", "Other"};
-  double mn[6], mx[6], sum[6];
-  MPI_Allreduce(phases, mn, 6, MPI_DOUBLE, MPI_MIN, comm);
-  MPI_Allreduce(phases, mx, 6, MPI_DOUBLE, MPI_MAX, comm);
-  MPI_Allreduce(phases, sum, 6, MPI_DOUBLE, MPI_SUM, comm);
+  // Walls and integration count as "Modify", as LAMMPS counts its wall and integrator fixes.
+  constexpr int kPhases = 5;
+  const double phases[kPhases] = {pt.pairs, pt.neighbor, pt.comm, pt.walls + pt.integrate, pt.other};
+  const char* names[kPhases] = {"Pair", "Neigh", "Comm", "Modify", "Other"};
+  double mn[kPhases], mx[kPhases], sum[kPhases];
+  MPI_Allreduce(phases, mn, kPhases, MPI_DOUBLE, MPI_MIN, comm);
+  MPI_Allreduce(phases, mx, kPhases, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(phases, sum, kPhases, MPI_DOUBLE, MPI_SUM, comm);
   char buf[256];
   std::snprintf(buf, sizeof buf, "Loop time of %.6g on %d procs for %ld steps with %zu atoms", summary.loop_seconds,
                 sim.ranks(), summary.timed_steps, summary.particles);
@@ -106,9 +108,23 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
   double all = 0;
   for (double v : sum) all += v;
   thermo.message("Section |  min time  |  avg time  |  max time  |%varavg| %total");
-  for (int k = 0; k < 6; ++k) {
+  for (int k = 0; k < kPhases; ++k) {
     std::snprintf(buf, sizeof buf, "%-7s | %10.4g | %10.4g | %10.4g | %5.1f | %6.2f", names[k], mn[k], sum[k] / sim.ranks(),
                   mx[k], 0.0, all > 0 ? 100.0 * sum[k] / all : 0.0);
+    thermo.message(buf);
+  }
+  {
+    // Peak resident memory of all ranks over the particle count: every byte the run needed.
+    long peak_kb = 0;
+    std::ifstream status("/proc/self/status");
+    for (std::string line; std::getline(status, line);)
+      if (line.rfind("VmHWM:", 0) == 0) peak_kb = std::stol(line.substr(6));
+    long total_kb = 0;
+    MPI_Allreduce(&peak_kb, &total_kb, 1, MPI_LONG, MPI_SUM, comm);
+    const std::size_t contacts = sim.contacts();
+    std::snprintf(buf, sizeof buf, "memory: peak resident %.1f MiB over all ranks = %.0f bytes/particle; contacts/particle %.3f (coordination, touching pairs x 2 / N)",
+                  static_cast<double>(total_kb) / 1024.0, 1024.0 * static_cast<double>(total_kb) / std::max<double>(1.0, static_cast<double>(summary.particles)),
+                  2.0 * static_cast<double>(contacts) / std::max<double>(1.0, static_cast<double>(summary.particles)));
     thermo.message(buf);
   }
   thermo.message("particles: " + std::to_string(summary.particles) + " at the end, lost (left the domain) " +

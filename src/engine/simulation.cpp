@@ -189,6 +189,13 @@ void Simulation::rebuild() {
   {
     ScopedTimer t(times_.neighbor);
     neighbor::build_lists(p_, dimension_, skin_, range_, walls_, time_, records, grid_, pairs_, wall_list_);
+    // Per-particle inverses for the pair kernel (masses change only at rebuilds).
+    inv_mass_.resize(p_.size());
+    inv_contact_inertia_.resize(p_.size());
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      inv_mass_[i] = 1.0 / p_.mass[i];
+      inv_contact_inertia_[i] = 1.0 / (p_.inertia[i] + p_.mass[i] * p_.radius[i] * p_.radius[i]);
+    }
     x_at_rebuild_.assign(p_.x.begin(), p_.x.begin() + static_cast<std::ptrdiff_t>(p_.n_local));
     time_at_rebuild_ = time_;
     if (config_.deterministic) {
@@ -314,15 +321,15 @@ void Simulation::pair_forces() {
         continue;
       }
       const double dist = std::sqrt(r2);
-      const double ra = p_.radius[a], rb = p_.radius[b], ma = p_.mass[a], mb = p_.mass[b];
-      g.normal = d / dist;
+      const double ra = p_.radius[a], rb = p_.radius[b];
+      g.normal = d * (1.0 / dist);
       g.overlap = rsum - dist;
       g.radius_i = ra;
       g.radius_j = rb;
       g.r_eq = ra * rb / rsum;
       g.r_min = std::min(ra, rb);
-      g.m_eq = ma * mb / (ma + mb);
-      g.i_eq = 1.0 / (1.0 / (p_.inertia[a] + ma * ra * ra) + 1.0 / (p_.inertia[b] + mb * rb * rb));
+      g.m_eq = 1.0 / (inv_mass_[a] + inv_mass_[b]);
+      g.i_eq = 1.0 / (inv_contact_inertia_[a] + inv_contact_inertia_[b]);
       g.v_rel = p_.v[a] - p_.v[b];
       g.omega_i = p_.omega[a];
       g.omega_j = p_.omega[b];

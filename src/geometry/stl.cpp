@@ -125,12 +125,18 @@ class AsciiReader {
  private:
   static std::string join(std::initializer_list<std::string_view> words) {
     std::string s;
-    for (std::string_view w : words) s += (s.empty() ? "" : " ") + std::string(w);
+    for (std::string_view w : words) {
+      if (!s.empty()) s += ' ';
+      s.append(w);
+    }
     return s;
   }
   std::string rest(std::size_t from) const {
     std::string s;
-    for (std::size_t i = from; i < tokens_.size(); ++i) s += (i == from ? "" : " ") + tokens_[i];
+    for (std::size_t i = from; i < tokens_.size(); ++i) {
+      if (i != from) s += ' ';
+      s += tokens_[i];
+    }
     return s;
   }
 

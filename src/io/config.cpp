@@ -8,6 +8,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -339,6 +340,8 @@ class Parser {
     if (auto v = root.get("neighbor")) {
       const Map m = v->map();
       if (auto s = m.get("skin")) cfg.neighbor.skin = non_negative(*s);
+      if (auto s = m.get("max_radius")) cfg.neighbor.max_radius = non_negative(*s);
+      if (auto s = m.get("min_radius")) cfg.neighbor.min_radius = non_negative(*s);
       m.done();
     }
     if (auto v = root.get("output")) cfg.output = output(*v);
@@ -381,7 +384,11 @@ class Parser {
     if (end) t.end = positive(*end);
     if (steps) t.steps = positive_long(*steps);
     if (auto dt = m.get("dt")) {
-      if (!(dt->is_scalar() && dt->node().Scalar() == "auto")) t.dt = positive(*dt);
+      if (!(dt->is_scalar() && dt->node().Scalar() == "auto")) {
+        if (!dt->is_scalar() || !std::isdigit(static_cast<unsigned char>(dt->node().Scalar().back())))
+          dt->fail("expected 'auto' or a number, got " + describe(dt->node()));
+        t.dt = positive(*dt);
+      }
     }
     if (auto f = m.get("dt_fraction")) {
       t.dt_fraction_rayleigh = positive(*f);

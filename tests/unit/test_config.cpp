@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <iterator>
 #include <string>
 
 namespace sandshot::io {
@@ -251,6 +252,19 @@ TEST(ConfigParse, ExampleCasesParse) {
   EXPECT_EQ(sphere.walls.at(0).wall.name, "floor");
 }
 
+TEST(ConfigParse, ReadmeCompleteCaseParses) {
+  std::ifstream in(std::string(SANDSHOT_SOURCE_DIR) + "/cases/README.md");
+  const std::string readme((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string heading = "## A complete case\n\n```yaml\n";
+  const auto start = readme.find(heading);
+  ASSERT_NE(start, std::string::npos);
+  const auto body = start + heading.size();
+  const CaseConfig c = parse_case(readme.substr(body, readme.find("```", body) - body), "README.md");
+  EXPECT_EQ(c.dimension, 2);
+  EXPECT_EQ(c.walls.size(), 2u);
+  EXPECT_EQ(c.particles.size(), 2u);
+}
+
 TEST(ConfigErrors, WrongTypes) {
   expect_error(edit(kCase, "end: 0.5", "end: abc"), "time.end", {"(line 7)", "expected a number, got 'abc'"});
   expect_error(edit(kCase, "seed: 7", "seed: 1.5"), "seed", {"expected an integer, got '1.5'"});
@@ -258,6 +272,8 @@ TEST(ConfigErrors, WrongTypes) {
   expect_error(edit(kCase, "gravity: [0, -9.81, 0]", "gravity: 9.81"), "gravity", {"expected a vector"});
   expect_error(edit(kCase, "gravity: [0, -9.81, 0]", "gravity: [0, -9.81]"), "gravity", {"expected 3 numbers"});
   expect_error(kCase, "materials", {"expected a map, got a sequence"}, {{"materials", "[1, 2]"}});
+  expect_error(kCase, "time.dt", {"expected 'auto' or a number, got 'Auto'"}, {{"time.dt", "Auto"}});
+  expect_error(kCase, "time.dt", {"must be positive"}, {{"time.dt", "-1e-6"}});
 }
 
 TEST(ConfigErrors, OutOfRangeMaterialValues) {

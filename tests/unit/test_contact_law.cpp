@@ -192,6 +192,14 @@ TEST(ContactLawConstants, SandSteelEquivalentModuli) {
   EXPECT_NEAR(ab.g_eq, 3.54484225452e9, 1e-10 * g_eq);  // hand value
   EXPECT_DOUBLE_EQ(ab.e_eq, ba.e_eq);
   EXPECT_DOUBLE_EQ(ab.g_eq, ba.g_eq);
+  // Table 2 has nu = 0.3 on both sides, which cannot tell nu_i from nu_j: glass (48 GPa, 0.2) on steel.
+  const Material glass{48.0e9, 0.2, 2800.0};
+  const PairLaw gs = make_law(0.5, Tension::clipped, 0.0, 0.0, 0.0, LimitForce::hertz, true, glass, steel());
+  const PairLaw sg = make_law(0.5, Tension::clipped, 0.0, 0.0, 0.0, LimitForce::hertz, true, steel(), glass);
+  for (const PairLaw* l : {&gs, &sg}) {
+    EXPECT_NEAR(l->e_eq, 4.0733197556e10, 1e-10 * 4.07e10);  // 1/((1-0.04)/48e9 + (1-0.09)/200e9)
+    EXPECT_NEAR(l->g_eq, 8.920606601e9, 1e-10 * 8.92e9);     // 1/(2*1.8*1.2/48e9 + 2*1.7*1.3/200e9)
+  }
 }
 
 // Pull-off 1.5 pi R_min W (eq. 6), read both from the constant and from the force function at a
@@ -284,6 +292,17 @@ TEST(ContactLawConstants, MakeRejectsBadInputs) {
   bad = PairInput{};
   bad.cohesion_energy = -0.1;
   EXPECT_THROW(PairLaw::make(sand(), sand(), bad, {}), std::invalid_argument);
+}
+
+// With Tension::allowed the impact is captured (never separates) for alpha above ~2.25 (e(2.0) = 1.87e-3,
+// e(2.1) = 1.86e-4, e(2.2) = 3.1e-8); the map must treat a captured impact as e = 0 while bracketing, so
+// small attainable restitutions (alpha in (2, 2.05) gives e = 1e-3) are still found, quickly.
+TEST(ContactLawConstants, AllowedTensionSmallRestitutionIsReachable) {
+  PairLaw law;
+  ASSERT_NO_THROW(law = make_law(1e-3, Tension::allowed));
+  EXPECT_GT(law.damping_normal, 2.0);
+  EXPECT_LT(law.damping_normal, 2.05);
+  EXPECT_NEAR(restitution_of_damping(law.damping_normal, Tension::allowed), 1e-3, 1e-9);
 }
 
 // =============================================================================================

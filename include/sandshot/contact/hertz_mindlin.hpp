@@ -53,6 +53,8 @@ struct PairLaw {
   double rolling_friction = 0;
   double pulloff_per_radius = 0;  // 1.5 pi W; times R_min gives the pull-off force (N)
   double rolling_damping_ratio = 1.0;
+  double damping_normal_scaled = 0;      // damping_normal * sqrt(4/3 e_eq)
+  double damping_tangential_scaled = 0;  // damping_tangential * sqrt(8 g_eq)
   LimitForce limit_force = LimitForce::hertz;
   Tension tension = Tension::clipped;
 
@@ -97,8 +99,15 @@ inline void rotate_into_plane(Vec3& h, const Vec3& n) {
   if (along == 0.0) return;
   const double before = h.squaredNorm();
   h -= along * n;
-  const double after = h.squaredNorm();
-  if (after > 0.0) h *= std::sqrt(before / after);
+  const double after = before - along * along;
+  // Length-preserving rescale sqrt(before/after) = 1/sqrt(1 - q), q = along^2/before. The normal
+  // turns little per step (q ~ 1e-10), where the series 1 + q/2 + 3q^2/8 is exact to round-off
+  // and saves a square root and a division per contact.
+  const double q = along * along / before;
+  if (q < 1e-5)
+    h *= 1.0 + q * (0.5 + 0.375 * q);
+  else if (after > 0.0)
+    h *= std::sqrt(before / after);
 }
 
 // The normal force that scales the Coulomb and rolling caps.
@@ -124,7 +133,9 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
   // Normal: Hertz F = 4/3 E sqrt(R) delta^1.5; dashpot gamma_n = alpha sqrt(m K_n) delta^(1/4)
   // (the paper prints 4/3 sqrt(5 K_n M) delta^(-1/4): see cases/README.md).
   const double hertz = 4.0 / 3.0 * law.e_eq * contact_radius * g.overlap;
-  const double gamma_n = law.damping_normal * std::sqrt(g.m_eq * 4.0 / 3.0 * law.e_eq * contact_radius);
+  // Both dashpots scale with sqrt(m_eq a): gamma_n = alpha sqrt(m 4/3 E a), gamma_t = alpha_t sqrt(m 8 G a).
+  const double sqrt_ma = std::sqrt(g.m_eq * contact_radius);
+  const double gamma_n = law.damping_normal_scaled * sqrt_ma;
   // Velocity of i's contact point relative to j's: contact point of i is at -R_i n.
   const Vec3 v_contact = g.v_rel - (g.radius_i * g.omega_i + g.radius_j * g.omega_j).cross(n);
   const double vn = v_contact.dot(n);
@@ -137,7 +148,7 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
 
   // Tangential: Mindlin k_t = 8 G sqrt(R delta), incremental spring, Coulomb cap with spring rescaled.
   const double kt = 8.0 * law.g_eq * contact_radius;
-  const double gamma_t = law.damping_tangential * std::sqrt(g.m_eq * kt);
+  const double gamma_t = law.damping_tangential_scaled * sqrt_ma;
   Vec3& spring = history.tangential;
   rotate_into_plane(spring, n);
   spring += vt * dt;

@@ -115,6 +115,7 @@ class Simulation {
   neighbor::WallList wall_list_;
   neighbor::CellGrid grid_;
   std::vector<Vec3> x_at_rebuild_;
+  std::vector<double> inv_mass_, inv_contact_inertia_;  // 1/m and 1/(I + m R^2), locals and ghosts
   double time_at_rebuild_ = 0;
   double skin_ = 0, range_ = 0;
   double time_ = 0;

@@ -1,0 +1,50 @@
+#!/bin/bash
+# Command-line contract: --help/--version, `check`, and bad input giving one clear error naming
+# the file, the key and the reason, with a non-zero exit.
+#   test_cli.sh SANDSHOT_EXE SOURCE_DIR
+set -u
+exe=$1
+src=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fails=0
+pass=0
+expect() {  # expect NAME WANT_RC PATTERN -- command...
+  local name=$1 want=$2 pattern=$3
+  shift 4
+  local out rc
+  out=$("$@" 2>&1)
+  rc=$?
+  if { [ "$want" = 0 ] && [ $rc -ne 0 ]; } || { [ "$want" != 0 ] && [ $rc -eq 0 ]; } || ! grep -qE -- "$pattern" <<<"$out"; then
+    echo "FAIL $name: rc=$rc (wanted $want), output did not match /$pattern/:"
+    echo "$out" | head -5
+    fails=$((fails + 1))
+  else
+    pass=$((pass + 1))
+  fi
+}
+expect help 0 'Subcommands:' -- "$exe" --help
+expect version 0 '^sandshot [0-9]+\.[0-9]+' -- "$exe" --version
+expect no_subcommand 1 'subcommand' -- "$exe"
+expect check_example 0 'time step limits: Rayleigh' -- "$exe" check "$src/cases/examples/pile_2d.yaml"
+expect missing_case 1 'case' -- "$exe" run "$work/nope.yaml"
+
+sed 's/^time: {end: 0.5, dt: auto}/time: {edn: 0.5, dt: auto}/' "$src/cases/examples/pile_2d.yaml" > "$work/typo.yaml"
+expect misspelt_key 1 "typo.yaml: key 'time.edn' \(line [0-9]+\): unknown key \(did you mean 'time.end'\?\)" -- "$exe" check "$work/typo.yaml"
+sed 's/poisson_ratio: 0.3, density: 2500/poisson_ratio: 0.7, density: 2500/' "$src/cases/examples/pile_2d.yaml" > "$work/nu.yaml"
+expect bad_poisson 1 "nu.yaml: key 'materials.sand.poisson_ratio'.*\(-1, 0.5\)" -- "$exe" check "$work/nu.yaml"
+expect bad_override 1 "unknown key" -- "$exe" check "$src/cases/examples/pile_2d.yaml" --set time.frobnicate=1
+expect dt_too_large 1 "key 'time.dt'.*exceeds the stability limit" -- "$exe" check "$src/cases/examples/pile_2d.yaml" --set time.dt=1.0e-3
+expect dt_forced 0 "forced above the limit" -- "$exe" check "$src/cases/examples/pile_2d.yaml" --set time.dt=1.0e-3 --set time.force_dt=true
+cat > "$work/stl.yaml" <<YAML
+dimension: 3
+domain: {lo: [0, 0, 0], hi: [0.1, 0.1, 0.1]}
+time: {end: 0.01}
+materials: {a: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 1000}}
+interactions: [{materials: [a, a], restitution: 0.5, friction: 0.5}]
+walls: [{type: stl, file: missing.stl, material: a}]
+particles: [{type: list, material: a, radius: 0.001, positions: [[0.05, 0.05, 0.05]]}]
+YAML
+expect missing_stl 1 "stl.yaml: key 'walls.0.file'.*missing.stl" -- "$exe" check "$work/stl.yaml"
+echo "$pass passed, $fails failed"
+[ "$fails" -eq 0 ]

@@ -1,0 +1,184 @@
+// The same case at any rank count against a 1-rank reference run in the same test (rank 0, on
+// MPI_COMM_SELF): round-off agreement in the default mode, bitwise agreement with `deterministic: true`,
+// and the parallel invariants (particles conserved, ghosts equal their owners, symmetric contact
+// histories) every 50 steps.
+#include "mpi_test_util.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace {
+
+using namespace sandshot;
+using namespace sandshot::mpitest;
+
+// A dense cohesive 3-D bed: an FCC lattice of 1000 spheres (R = 1 mm) whose nearest neighbours overlap by
+// ~1e-7 m, on a floor plane, periodic in x and z, with tiny random jitter and velocities so that friction
+// and rolling histories build up.
+io::CaseConfig dense_bed(bool deterministic) {
+  auto c = parse(std::string(R"(
+dimension: 3
+domain: {lo: [0, 0, 0], hi: [0.01, 0.04, 0.01], periodic: [true, false, true]}
+time: {steps: 300, dt: auto}
+gravity: [0, -9.81, 0]
+deterministic: )") + (deterministic ? "true" : "false") + R"(
+materials:
+  sand: {youngs_modulus: 1.7e10, poisson_ratio: 0.3, density: 2500}
+interactions:
+  - {materials: [sand, sand], restitution: 0.01, friction: 0.5, rolling_friction: 0.3, cohesion_energy: 0.3}
+walls:
+  - {type: plane, name: floor, point: [0, 0, 0], normal: [0, 1, 0], material: sand}
+particles:
+  - {type: list, material: sand, radius: 0.001, positions: [[0.005, 0.02, 0.005]]}
+)");
+  const double r = 1e-3, overlap = 1e-7, ann = 2 * r - overlap, a = ann * std::sqrt(2.0);
+  const int nx = 5, ny = 10, nz = 5;
+  c.domain.hi = Vec3(nx * a, 0.04, nz * a);
+  auto& blk = c.particles[0];
+  blk.positions.clear();
+  blk.radii.clear();
+  blk.velocities.clear();
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        for (const Vec3& b : basis) {
+          Vec3 x = a * (Vec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)) + b) + Vec3(0.25 * a, r - 0.5 * overlap, 0.25 * a);
+          x += 2e-8 * Vec3(u(rng), u(rng), u(rng));
+          blk.positions.push_back(x);
+          blk.radii.push_back(r);
+          blk.velocities.push_back(1e-2 * Vec3(u(rng), u(rng), u(rng)));
+        }
+  return c;
+}
+
+// A 2-D flow: ~270 discs with a horizontal velocity fall onto an inclined polyline chute in a box.
+io::CaseConfig flow_2d(bool deterministic, long steps) {
+  return parse(std::string(R"(
+dimension: 2
+domain: {lo: [0, 0], hi: [0.1, 0.06]}
+time: {steps: )") + std::to_string(steps) + R"(, dt: auto, max_impact_speed: 3}
+gravity: [0, -9.81]
+deterministic: )" + (deterministic ? "true" : "false") + R"(
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 2500}
+  steel: {youngs_modulus: 2.0e8, poisson_ratio: 0.3, density: 7800}
+interactions:
+  - {materials: [sand, sand], restitution: 0.3, friction: 0.5, rolling_friction: 0.1, cohesion_energy: 0.05}
+  - {materials: [sand, steel], restitution: 0.5, friction: 0.4}
+walls:
+  - {type: box, name: container, lo: [0, 0], hi: [0.1, 0.06], inside: true, material: steel}
+  - {type: polyline, name: chute, points: [[0, 0.03], [0.1, 0.008]], material: steel}
+particles:
+  - {type: lattice, material: sand, radius: 0.001, region: {lo: [0.003, 0.031], hi: [0.05, 0.059]}, spacing: 0.0021,
+     jitter: 0.00003, seed: 3, velocity: [1.0, -2.0]}
+)");
+}
+
+struct RunResult {
+  std::vector<engine::ParticleState> state;
+  std::size_t lost = 0;
+  long checks = 0;
+  std::string failures;
+  std::size_t n = 0;
+  std::size_t migrated_ids = 0;  // ids whose owner changed during the run
+  double seconds = 0;
+  double dt = 0;
+  std::size_t contacts = 0;
+  long rebuilds = 0;
+};
+
+RunResult parallel_run(const io::CaseConfig& c, long steps) {
+  RunResult out;
+  Stopwatch sw;
+  engine::Simulation sim(c, MPI_COMM_WORLD);
+  out.n = sim.global_count();
+  const auto before = owner_ranks(sim, out.n);
+  auto log = watch(sim, 50);
+  sim.run_steps(steps);
+  const auto after = owner_ranks(sim, out.n);
+  for (std::size_t k = 0; k < out.n; ++k) out.migrated_ids += before[k] != after[k] && after[k] >= 0 ? 1 : 0;
+  out.state = sim.gather();
+  out.dt = sim.dt();
+  out.contacts = sim.contacts();
+  out.rebuilds = sim.rebuilds();
+  out.lost = sim.lost();
+  out.checks = log->checks;
+  out.failures = failures(*log);
+  out.seconds = sw.seconds();
+  return out;
+}
+
+void compare_with_reference(const io::CaseConfig& c, long steps, const std::string& what) {
+  const RunResult par = parallel_run(c, steps);
+  Stopwatch sw;
+  std::size_t ref_lost = 0;
+  const auto ref = reference_run(c, steps, &ref_lost);
+  const StateDiff d = compare(ref, par.state);
+  note(what + ": " + std::to_string(par.n) + " particles, " + std::to_string(steps) + " steps, parallel " +
+       StateDiff::fmt(par.seconds) + " s, reference " + StateDiff::fmt(sw.seconds()) + " s; " + d.describe() +
+       "; migrated ids " + std::to_string(par.migrated_ids) + "; invariant checks " + std::to_string(par.checks) +
+       "; dt " + StateDiff::fmt(par.dt) + " s, contacts at end " + std::to_string(par.contacts) + ", rebuilds " +
+       std::to_string(par.rebuilds));
+  EXPECT_EQ(d.id_mismatch, 0.0) << d.describe();
+  EXPECT_EQ(par.lost, ref_lost);
+  EXPECT_GE(par.checks, steps / 50);
+  EXPECT_TRUE(par.failures.empty()) << par.failures;
+  if (c.deterministic || world_size() == 1) {
+    EXPECT_EQ(d.bitwise_differing, 0.0) << "deterministic mode (or 1 rank) must match the reference bitwise: " << d.describe();
+    EXPECT_EQ(d.x, 0.0);
+  } else {
+    EXPECT_LT(d.x, 1e-12) << d.describe();
+  }
+}
+
+TEST(MpiConsistency, DenseCohesiveBedMatchesOneRank) { compare_with_reference(dense_bed(false), 300, "dense bed"); }
+
+TEST(MpiConsistency, DenseCohesiveBedDeterministicIsBitwise) {
+  compare_with_reference(dense_bed(true), 300, "dense bed deterministic");
+}
+
+TEST(MpiConsistency, Flow2dMatchesOneRankWithMigration) {
+  const auto c = flow_2d(false, 4000);
+  compare_with_reference(c, 4000, "2-D flow");
+}
+
+TEST(MpiConsistency, Flow2dDeterministicIsBitwiseAndMigrates) {
+  const auto c = flow_2d(true, 4000);
+  const RunResult par = parallel_run(c, 4000);
+  const auto ref = reference_run(c, 4000);
+  const StateDiff d = compare(ref, par.state);
+  note("2-D flow deterministic: " + d.describe() + "; migrated ids " + std::to_string(par.migrated_ids));
+  EXPECT_EQ(d.id_mismatch, 0.0);
+  EXPECT_EQ(d.bitwise_differing, 0.0) << d.describe();
+  EXPECT_TRUE(par.failures.empty()) << par.failures;
+  if (world_size() > 1) {
+    EXPECT_GT(par.migrated_ids, 0u) << "the flow should carry particles across rank boundaries";
+  }
+}
+
+// The same rank count twice in one process: bitwise identical (default, non-deterministic summation).
+TEST(MpiConsistency, RunToRunIsBitwiseIdentical) {
+  const auto c = flow_2d(false, 1500);
+  std::vector<engine::ParticleState> first, second;
+  for (auto* out : {&first, &second}) {
+    engine::Simulation sim(c, MPI_COMM_WORLD);
+    sim.run_steps(1500);
+    *out = sim.gather();
+  }
+  ASSERT_EQ(first.size(), second.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < first.size(); ++k) {
+    const auto &a = first[k], &b = second[k];
+    const bool same = a.id == b.id && same_bits(a.x, b.x) && same_bits(a.v, b.v) && same_bits(a.omega, b.omega) &&
+                      same_bits(a.force, b.force) && same_bits(a.torque, b.torque);
+    differing += same ? 0 : 1;
+  }
+  EXPECT_EQ(differing, 0u) << "particles differing between two identical runs";
+}
+
+}  // namespace

@@ -1,0 +1,207 @@
+// Neighbour lists against O(N^2) brute force, after every rebuild of a moving system:
+//  - per rank: neighbor::list_entries == neighbor::brute_force_pairs over its locals and ghosts;
+//  - globally: every pair within the cutoff (minimum image, corner images included) is listed exactly
+//    once as a local-local pair or exactly twice as local-ghost pairs (once per side), and nothing else.
+// A 3-D box periodic on all three axes (polydisperse), and a 2-D box periodic along x only.
+#include "mpi_test_util.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <map>
+#include <random>
+#include <tuple>
+
+namespace {
+
+using namespace sandshot;
+using namespace sandshot::mpitest;
+
+using Key = std::tuple<GlobalId, GlobalId, int, int, int>;  // lo id, hi id, periods from lo to hi's image
+
+struct EntryRecord {
+  GlobalId lo, hi;
+  std::int32_t k[3];
+  std::int32_t ghost;
+};
+
+// Number of list/brute-force mismatches on this rank (per-rank check) and globally (rank 0), summed.
+std::size_t check_lists(const engine::Simulation& sim, std::string& what) {
+  const auto& p = sim.particles();
+  std::size_t bad = 0;
+  // Per rank: the cell-list result equals brute force over the same locals and ghosts.
+  const auto listed = neighbor::list_entries(p, sim.pair_list());
+  const auto brute = neighbor::brute_force_pairs(p, sim.skin(), 0.0);
+  if (listed != brute) {
+    ++bad;
+    what += "rank " + std::to_string(sim.rank()) + ": list has " + std::to_string(listed.size()) + " entries, brute force " +
+            std::to_string(brute.size()) + "; ";
+  }
+  // Globally: entries of all ranks against all pairs of the gathered particles.
+  const Vec3 len = sim.decomposition().length();
+  const auto& per = sim.decomposition().periodic();
+  const int dims = sim.config().dimension == 2 ? 2 : 3;
+  std::vector<EntryRecord> mine;
+  for (std::size_t i = 0; i < p.n_local; ++i)
+    for (Index e = sim.pair_list().offset[i]; e < sim.pair_list().offset[i + 1]; ++e) {
+      const auto j = static_cast<std::size_t>(sim.pair_list().partner[static_cast<std::size_t>(e)]);
+      std::size_t a = i, b = j;
+      if (p.gid[b] < p.gid[a]) std::swap(a, b);
+      EntryRecord r{p.gid[a], p.gid[b], {0, 0, 0}, j >= p.n_local ? 1 : 0};
+      for (int d = 0; d < dims; ++d)
+        r.k[d] = static_cast<std::int32_t>(std::lround((p.image_shift[b][d] - p.image_shift[a][d]) / len[d]));
+      mine.push_back(r);
+    }
+  int nranks = 1;
+  MPI_Comm_size(sim.comm(), &nranks);
+  const int bytes = static_cast<int>(mine.size() * sizeof(EntryRecord));
+  std::vector<int> counts(static_cast<std::size_t>(nranks)), displs(static_cast<std::size_t>(nranks) + 1, 0);
+  MPI_Allgather(&bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.comm());
+  for (int r = 0; r < nranks; ++r) displs[r + 1] = displs[r] + counts[r];
+  std::vector<EntryRecord> all(static_cast<std::size_t>(displs[nranks]) / sizeof(EntryRecord));
+  MPI_Allgatherv(mine.data(), bytes, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, sim.comm());
+  const auto state = sim.gather();
+  unsigned long global_bad = 0;
+  if (sim.rank() == 0) {
+    std::map<Key, std::pair<int, int>> seen;  // key -> (local-local entries, local-ghost entries)
+    for (const auto& r : all) {
+      auto& c = seen[Key{r.lo, r.hi, r.k[0], r.k[1], r.k[2]}];
+      (r.ghost ? c.second : c.first) += 1;
+    }
+    std::map<Key, bool> want;
+    const double skin = sim.skin();
+    for (std::size_t m = 0; m < state.size(); ++m)
+      for (std::size_t q = m + 1; q < state.size(); ++q) {
+        const auto &lo = state[m], &hi = state[q];  // id-sorted: lo.id < hi.id
+        const double reach = lo.radius + hi.radius + skin;
+        for (int kz = -1; kz <= 1; ++kz)
+          for (int ky = -1; ky <= 1; ++ky)
+            for (int kx = -1; kx <= 1; ++kx) {
+              const int k[3] = {kx, ky, kz};
+              bool ok = true;
+              Vec3 shift = Vec3::Zero();
+              for (int d = 0; d < 3; ++d) {
+                if (k[d] != 0 && (d >= dims || !per[static_cast<std::size_t>(d)])) ok = false;
+                shift[d] = k[d] * len[d];
+              }
+              if (!ok) continue;
+              const Vec3 dx = lo.x - (hi.x + shift);
+              if (dx.squaredNorm() < reach * reach) want[Key{lo.id, hi.id, kx, ky, kz}] = true;
+            }
+      }
+    for (const auto& [key, c] : seen)
+      if (!want.count(key) || !((c.first == 1 && c.second == 0) || (c.first == 0 && c.second == 2))) {
+        if (global_bad < 3)
+          what += "pair (" + std::to_string(std::get<0>(key)) + ", " + std::to_string(std::get<1>(key)) + ") image [" +
+                  std::to_string(std::get<2>(key)) + " " + std::to_string(std::get<3>(key)) + " " + std::to_string(std::get<4>(key)) +
+                  "]: listed " + std::to_string(c.first) + " local + " + std::to_string(c.second) + " ghost, within cutoff " +
+                  (want.count(key) ? "yes" : "no") + "; ";
+        ++global_bad;
+      }
+    for (const auto& [key, w] : want)
+      if (!seen.count(key)) {
+        if (global_bad < 3)
+          what += "pair (" + std::to_string(std::get<0>(key)) + ", " + std::to_string(std::get<1>(key)) + ") image [" +
+                  std::to_string(std::get<2>(key)) + " " + std::to_string(std::get<3>(key)) + " " + std::to_string(std::get<4>(key)) +
+                  "] within the cutoff but not listed; ";
+        ++global_bad;
+      }
+  }
+  unsigned long total = bad + global_bad;
+  MPI_Allreduce(MPI_IN_PLACE, &total, 1, MPI_UNSIGNED_LONG, MPI_SUM, sim.comm());
+  return total;
+}
+
+// Random non-overlapping polydisperse particles (minimum image on periodic axes), same on every rank.
+void random_particles(io::CaseConfig& c, std::size_t n, double r_lo, double r_hi, double speed, std::uint64_t seed) {
+  const int dims = c.dimension == 2 ? 2 : 3;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  auto& blk = c.particles[0];
+  blk.positions.clear();
+  blk.radii.clear();
+  blk.velocities.clear();
+  const Vec3 lo = c.domain.lo, len = c.domain.hi - c.domain.lo;
+  while (blk.positions.size() < n) {
+    const double r = r_lo + (r_hi - r_lo) * u(rng);
+    Vec3 x = Vec3::Zero(), v = Vec3::Zero();
+    for (int d = 0; d < dims; ++d) {
+      const double margin = c.domain.periodic[static_cast<std::size_t>(d)] ? 0.0 : r;
+      x[d] = lo[d] + margin + (len[d] - 2 * margin) * u(rng);
+      v[d] = speed * (2 * u(rng) - 1);
+    }
+    bool free = true;
+    for (std::size_t m = 0; m < blk.positions.size() && free; ++m) {
+      Vec3 d = x - blk.positions[m];
+      for (int a = 0; a < dims; ++a)
+        if (c.domain.periodic[static_cast<std::size_t>(a)]) d[a] -= len[a] * std::round(d[a] / len[a]);
+      free = d.norm() > r + blk.radii[m] + 1e-6;
+    }
+    if (!free) continue;
+    blk.positions.push_back(x);
+    blk.radii.push_back(r);
+    blk.velocities.push_back(v);
+  }
+}
+
+void run_and_check(const io::CaseConfig& c, long steps, const std::string& name) {
+  engine::Simulation sim(c, MPI_COMM_WORLD);
+  std::string what;
+  long checks = 1;
+  std::size_t bad = check_lists(sim, what);
+  long last = sim.rebuilds();
+  sim.add_hook([&](engine::Simulation& s) {
+    if (s.step_count() % 25 == 0) s.request_rebuild();
+    if (s.rebuilds() == last) return;
+    last = s.rebuilds();
+    ++checks;
+    bad += check_lists(s, what);
+  });
+  sim.run_steps(steps);
+  note(name + ": " + std::to_string(sim.global_count()) + " particles, " + std::to_string(checks) + " rebuilds checked, " +
+       std::to_string(bad) + " mismatches");
+  EXPECT_EQ(bad, 0u) << what;
+  EXPECT_GE(checks, steps / 25);
+  EXPECT_EQ(sim.lost(), 0u);
+}
+
+TEST(NeighborBruteForce, Periodic3dBoxAllAxes) {
+  auto c = parse(R"(
+dimension: 3
+domain: {lo: [0, 0, 0], hi: [0.009, 0.008, 0.0075], periodic: [true, true, true]}
+time: {steps: 300, dt: auto, max_impact_speed: 2}
+gravity: [0, 0, 0]
+materials:
+  sand: {youngs_modulus: 1.0e6, poisson_ratio: 0.3, density: 2500}
+interactions:
+  - {materials: [sand, sand], restitution: 0.5, friction: 0.5}
+neighbor: {skin: 0.0003}
+particles:
+  - {type: list, material: sand, radius: 0.001, positions: [[0.004, 0.004, 0.004]]}
+)");
+  random_particles(c, 140, 0.0004, 0.0009, 2.0, 21);
+  run_and_check(c, 300, "3-D periodic box");
+}
+
+TEST(NeighborBruteForce, TwoDimensionalBoxPeriodicAlongX) {
+  auto c = parse(R"(
+dimension: 2
+domain: {lo: [0, 0], hi: [0.012, 0.008], periodic: [true, false]}
+time: {steps: 300, dt: auto, max_impact_speed: 2}
+gravity: [0, 0]
+materials:
+  sand: {youngs_modulus: 1.0e6, poisson_ratio: 0.3, density: 2500}
+interactions:
+  - {materials: [sand, sand], restitution: 0.5, friction: 0.5}
+walls:
+  - {type: plane, name: bottom, point: [0, 0], normal: [0, 1], material: sand}
+  - {type: plane, name: top, point: [0, 0.008], normal: [0, -1], material: sand}
+neighbor: {skin: 0.0003}
+particles:
+  - {type: list, material: sand, radius: 0.001, positions: [[0.004, 0.004]]}
+)");
+  random_particles(c, 60, 0.0003, 0.0008, 2.0, 5);
+  run_and_check(c, 300, "2-D box periodic in x");
+}
+
+}  // namespace
