@@ -1,6 +1,10 @@
 # Warnings on everywhere; -Werror when SANDSHOT_WERROR is set (CI). Sanitizers for the debug preset.
 function(sandshot_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+  # GCC 12 reports -Wrestrict on std::string concatenation at -O3 (GCC bug 105329, a false positive).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
   if(SANDSHOT_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

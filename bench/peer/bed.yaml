@@ -10,7 +10,7 @@ gravity: [0, -9.81, 0]
 materials:
   sand: {youngs_modulus: 1.7e10, poisson_ratio: 0.3, density: 2100}
   steel: {youngs_modulus: 2.0e11, poisson_ratio: 0.3, density: 7500}
-contact: {limit_force: hertz, tension: clipped}
+contact: {limit_force: repulsive, tension: clipped}
 interactions:
   - {materials: [sand, sand], restitution: 0.01, friction: 0.5, rolling_friction: 0.3, cohesion_energy: 0.3}
   - {materials: [sand, steel], restitution: 0.01, friction: 0.35, rolling_friction: 0.3}

@@ -7,7 +7,7 @@ seed: 12345
 materials:
   sand: {youngs_modulus: 1.0e8, poisson_ratio: 0.3, density: 2500}
   steel: {youngs_modulus: 2.0e11, poisson_ratio: 0.3, density: 7800}
-contact: {limit_force: hertz, tension: clipped}
+contact: {limit_force: repulsive, tension: clipped}
 interactions:
   - {materials: [sand, sand], restitution: 0.5, friction: 0.5, rolling_friction: 0.1}
   - {materials: [sand, steel], restitution: 0.5, friction: 0.3}

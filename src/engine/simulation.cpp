@@ -24,6 +24,79 @@ struct ScopedTimer {
 }  // namespace
 
 Simulation::Simulation(io::CaseConfig config, MPI_Comm comm) : config_(std::move(config)), comm_(comm) {
+  const std::vector<ParticleSeed> seeds = generate_particles(config_);
+  setup_common(seeds);
+  add_particles(seeds);
+  rebuild();
+  compute_forces();
+}
+
+Simulation::Simulation(io::CaseConfig config, MPI_Comm comm, SimulationState state)
+    : config_(std::move(config)), comm_(comm) {
+  // Size the cutoff and time step from the saved particles (all ranks together).
+  std::vector<ParticleSeed> sizes;
+  {
+    double rmin = std::numeric_limits<double>::infinity(), rmax = 0;
+    std::vector<double> per(config_.materials.size(), std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < state.particles.n_local; ++i) {
+      rmin = std::min(rmin, state.particles.radius[i]);
+      rmax = std::max(rmax, state.particles.radius[i]);
+      auto& m = per[static_cast<std::size_t>(state.particles.material[i])];
+      m = std::min(m, state.particles.radius[i]);
+    }
+    MPI_Allreduce(MPI_IN_PLACE, per.data(), static_cast<int>(per.size()), MPI_DOUBLE, MPI_MIN, comm_);
+    MPI_Allreduce(MPI_IN_PLACE, &rmax, 1, MPI_DOUBLE, MPI_MAX, comm_);
+    for (std::size_t m = 0; m < per.size(); ++m)
+      if (std::isfinite(per[m])) {
+        ParticleSeed s;
+        s.radius = per[m];
+        s.material = static_cast<int>(m);
+        sizes.push_back(s);
+      }
+    if (rmax > 0) {
+      ParticleSeed s;
+      s.radius = rmax;
+      s.material = sizes.empty() ? 0 : sizes.front().material;
+      sizes.push_back(s);
+    }
+  }
+  setup_common(sizes);
+  time_ = state.time;
+  step_ = state.step;
+  next_id_ = state.next_id;
+  lost_total_ = state.lost;
+  removed_total_ = state.removed;
+  rebuilds_ = state.rebuilds;
+  extra_ = std::move(state.extra);
+  p_ = std::move(state.particles);
+  p_.n_ghost = 0;
+  p_.resize(p_.n_local);
+  // Balance the saved particles over this run's ranks.
+  std::vector<double> weight(dec_->block_count(), 0.0);
+  for (std::size_t i = 0; i < p_.n_local; ++i) weight[static_cast<std::size_t>(dec_->block_of(p_.x[i]))] += 1.0;
+  MPI_Allreduce(MPI_IN_PLACE, weight.data(), static_cast<int>(weight.size()), MPI_DOUBLE, MPI_SUM, comm_);
+  for (auto& w : weight) w += 1e-3;
+  dec_->set_owners(dec_->slab_partition(weight));
+  rebuild(&state.records);
+}
+
+SimulationState Simulation::export_state() const {
+  SimulationState s;
+  s.time = time_;
+  s.step = step_;
+  s.next_id = next_id_;
+  s.lost = lost_total_;
+  s.removed = removed_total_;
+  s.rebuilds = rebuilds_;
+  s.extra = extra_;
+  s.particles = p_;
+  s.particles.n_ghost = 0;
+  s.particles.resize(p_.n_local);
+  s.records = neighbor::export_history(p_, pairs_, wall_list_);
+  return s;
+}
+
+void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &nranks_);
   dimension_ = config_.dimension;
@@ -32,7 +105,6 @@ Simulation::Simulation(io::CaseConfig config, MPI_Comm comm) : config_(std::move
   for (const auto& w : config_.walls) walls.push_back(w.wall);
   walls_ = geometry::WallSet(std::move(walls));
 
-  std::vector<ParticleSeed> seeds = generate_particles(config_);
   std::vector<double> smallest(static_cast<std::size_t>(nmat_), std::numeric_limits<double>::infinity());
   double r_min = std::numeric_limits<double>::infinity();
   for (const auto& s : seeds) {
@@ -63,14 +135,9 @@ Simulation::Simulation(io::CaseConfig config, MPI_Comm comm) : config_(std::move
   dec_ = std::make_unique<parallel::Decomposition>(comm_, lo, hi, config_.domain.periodic, dimension_, cutoff);
   comm_layer_ = std::make_unique<parallel::Comm>(*dec_);
   // Initial ownership: slabs balanced by particle count (plus a little per block for empty space).
-  {
-    std::vector<double> weight(dec_->block_count(), 1e-3);
-    for (const auto& s : seeds) weight[static_cast<std::size_t>(dec_->block_of(s.x))] += 1.0;
-    dec_->set_owners(dec_->slab_partition(weight));
-  }
-  add_particles(seeds);
-  rebuild();
-  compute_forces();
+  std::vector<double> weight(dec_->block_count(), 1e-3);
+  for (const auto& s : seeds) weight[static_cast<std::size_t>(dec_->block_of(s.x))] += 1.0;
+  dec_->set_owners(dec_->slab_partition(weight));
 }
 
 void Simulation::setup_laws() {
@@ -117,11 +184,11 @@ std::size_t Simulation::remove_particles(const std::function<bool(std::size_t)>&
   return n;
 }
 
-void Simulation::rebuild() {
+void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
   neighbor::HistoryRecords records;
   {
     ScopedTimer t(times_.neighbor);
-    records = neighbor::export_history(p_, pairs_, wall_list_);
+    records = restored ? *restored : neighbor::export_history(p_, pairs_, wall_list_);
     p_.clear_ghosts();
     std::size_t removed_here = 0;
     if (pending_remove_.size() == p_.n_local && !pending_remove_.empty()) {
@@ -218,6 +285,7 @@ void Simulation::rebuild() {
     }
   }
   ++rebuilds_;
+  last_rebuild_step_ = step_;
   rebuild_requested_ = false;
 }
 
@@ -324,8 +392,10 @@ void Simulation::pair_forces() {
       const double ra = p_.radius[a], rb = p_.radius[b];
       g.normal = d * (1.0 / dist);
       g.overlap = rsum - dist;
-      g.radius_i = ra;
-      g.radius_j = rb;
+      // Lever arms to the middle of the overlap: they add up to the centre distance, so the pair's
+      // tangential torques balance the moment of its forces and angular momentum is conserved exactly.
+      g.radius_i = ra - 0.5 * g.overlap;
+      g.radius_j = rb - 0.5 * g.overlap;
       g.r_eq = ra * rb / rsum;
       g.r_min = std::min(ra, rb);
       g.m_eq = 1.0 / (inv_mass_[a] + inv_mass_[b]);
@@ -413,7 +483,7 @@ void Simulation::wall_forces() {
       const double m = p_.mass[i];
       g.normal = cp.normal;
       g.overlap = overlap;
-      g.radius_i = r;
+      g.radius_i = cp.distance;  // the contact point lies on the (rigid) wall surface
       g.radius_j = 0;
       g.r_eq = r;
       g.r_min = r;

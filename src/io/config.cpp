@@ -428,8 +428,9 @@ class Parser {
     const Map m = v.map();
     contact::ModelOptions o;
     if (auto lf = m.get("limit_force")) {
-      const std::string s = lf->choice({"hertz", "net", "hertz_pulloff"});
-      o.limit_force = s == "hertz" ? contact::LimitForce::hertz
+      const std::string s = lf->choice({"repulsive", "hertz", "net", "hertz_pulloff"});
+      o.limit_force = s == "repulsive" ? contact::LimitForce::repulsive
+                      : s == "hertz" ? contact::LimitForce::hertz
                       : s == "net" ? contact::LimitForce::net
                                    : contact::LimitForce::hertz_pulloff;
     }

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -49,11 +50,14 @@ inline io::CaseConfig parse(const std::string& yaml, const std::string& name = "
 
 // Run `config` for `steps` steps on one rank (rank 0 of the world, on MPI_COMM_SELF) and return the
 // gathered state there; other ranks return an empty list. Collective over the world (sleeping barrier).
+// `setup` (optional) is applied to the reference simulation before it runs (e.g. to add the same hooks).
 inline std::vector<engine::ParticleState> reference_run(const io::CaseConfig& config, long steps,
-                                                        std::size_t* lost = nullptr) {
+                                                        std::size_t* lost = nullptr,
+                                                        const std::function<void(engine::Simulation&)>& setup = {}) {
   std::vector<engine::ParticleState> out;
   if (world_rank() == 0) {
     engine::Simulation ref(config, MPI_COMM_SELF);
+    if (setup) setup(ref);
     ref.run_steps(steps);
     out = ref.gather();
     if (lost) *lost = ref.lost();

@@ -30,7 +30,7 @@ interactions:
   - {materials: [sand, sand], restitution: 0.2, friction: 0.5, rolling_friction: 0.3, cohesion_energy: 0.3}
 neighbor: {skin: 0.0002}
 particles:
-  - {type: list, material: sand, radius: 0.001, positions: [[0.0285, 0.004, 0.005], [0.0255, 0.004, 0.005]]}
+  - {type: list, material: sand, radius: 0.001, positions: [[0.0285, 0.004, 0.005], [0.0255, 0.004, 0.005], [0.02, 0.004, 0.005], [0.015, 0.004, 0.005]]}
   - {type: lattice, material: sand, radius: 0.001, region: {lo: [0, 0.0005, 0.0005], hi: [0.0295, 0.0095, 0.0035]},
      spacing: 0.0035}
   - {type: lattice, material: sand, radius: 0.001, region: {lo: [0, 0.0005, 0.0065], hi: [0.0295, 0.0095, 0.0095]},
@@ -40,9 +40,12 @@ particles:
   c.neighbor.skin = skin;
   const double v = 0.75 * skin / dt;
   // Touching (overlap 1e-6 m) side by side in y, sliding past each other in z.
-  c.particles[0].positions = {Vec3(0.0285, 0.004, 0.005), Vec3(0.0285, 0.005999, 0.005)};
-  c.particles[0].radii = {1e-3, 1e-3};
-  c.particles[0].velocities = {Vec3(v, 0, 0.3), Vec3(v, 0, -0.3)};
+  // Ids 2 and 3: touching one behind the other along x, so that for some steps the pair straddles
+  // the seam and the ranks (a cross-rank pair through a periodic image).
+  c.particles[0].positions = {Vec3(0.0285, 0.004, 0.005), Vec3(0.0285, 0.005999, 0.005), Vec3(0.0275, 0.0085, 0.005),
+                              Vec3(0.029499, 0.0085, 0.005)};
+  c.particles[0].radii = {1e-3, 1e-3, 1e-3, 1e-3};
+  c.particles[0].velocities = {Vec3(v, 0, 0.3), Vec3(v, 0, -0.3), Vec3(v, 0, 0.3), Vec3(v, 0, -0.3)};
   return c;
 }
 
@@ -56,11 +59,12 @@ TEST(MpiBoundaries, PairCrossesPeriodicSeamAndRankBoundaryInOneStep) {
   const auto before = owner_ranks(sim, n);
   auto log = watch(sim, 1);  // every step
   // Per step: each fast particle is owned once, wrapped into [lo, hi) along x once it has crossed.
-  long crossings = 0, bad_owner = 0;
-  int first_owner[2] = {before[0], before[1]};
+  long crossings = 0, bad_owner = 0, straddling = 0;
+  int first_owner[4] = {before[0], before[1], before[2], before[3]};
   sim.add_hook([&](engine::Simulation& s) {
-    const auto own = owner_ranks(s, 2);
-    for (int k = 0; k < 2; ++k) {
+    const auto own = owner_ranks(s, 4);
+    if (own[2] != own[3]) ++straddling;
+    for (int k = 0; k < 4; ++k) {
       if (own[static_cast<std::size_t>(k)] < 0) ++bad_owner;
       if (own[static_cast<std::size_t>(k)] != first_owner[k]) {
         ++crossings;
@@ -77,7 +81,8 @@ TEST(MpiBoundaries, PairCrossesPeriodicSeamAndRankBoundaryInOneStep) {
   const auto ref = reference_run(c, steps);
   const StateDiff d = compare(ref, sim.gather());
   note(std::string("seam crossing: owner of id 0 ") + std::to_string(before[0]) + " -> " + std::to_string(after[0]) + ", x0 = " +
-       std::to_string(s0.x[0]) + ", rebuilds " + std::to_string(sim.rebuilds()) + ", " + d.describe());
+       std::to_string(s0.x[0]) + ", rebuilds " + std::to_string(sim.rebuilds()) + ", steps with pair 2-3 on two ranks " +
+       std::to_string(straddling) + ", " + d.describe());
   EXPECT_EQ(sim.rebuilds(), steps + 1) << "the fast pair should force a rebuild every step";
   EXPECT_EQ(bad_owner, 0);
   EXPECT_EQ(sim.global_count(), n);
@@ -86,11 +91,16 @@ TEST(MpiBoundaries, PairCrossesPeriodicSeamAndRankBoundaryInOneStep) {
   EXPECT_NEAR(s0.x[0], 0.0285 + steps * 0.75 * skin - 0.03, 1e-6);
   EXPECT_NEAR(s1.x[0], 0.0285 + steps * 0.75 * skin - 0.03, 1e-6);
   EXPECT_LT((s0.x - s1.x).norm(), 2.0e-3) << "cohesion should keep the pair touching";
+  const auto s2 = state_of(sim, 2), s3 = state_of(sim, 3);
+  Vec3 d23 = s2.x - s3.x;
+  d23[0] -= 0.03 * std::round(d23[0] / 0.03);
+  EXPECT_LT(d23.norm(), 2.0e-3) << "cohesion should keep the pair along x touching across the seam";
   EXPECT_EQ(after[0], dec.owner(dec.block_of(s0.x)));
   if (sim.ranks() > 1) {
     EXPECT_EQ(before[0], sim.ranks() - 1);
     EXPECT_EQ(after[0], 0);
-    EXPECT_GE(crossings, 2);
+    EXPECT_GE(crossings, 4);
+    EXPECT_GT(straddling, 0) << "the pair along x should straddle the seam (and the ranks) for some steps";
   }
   EXPECT_EQ(log->checks, steps);
   EXPECT_TRUE(log->failures.empty()) << failures(*log);

@@ -129,7 +129,9 @@ particles:
   // (b) one ghost on rank 0 with a stale velocity; then one with a wrong position
   auto& p = sim.particles();
   const bool has_ghost = world_rank() == 0 && p.n_ghost > 0;
-  ASSERT_TRUE(p.n_ghost > 0 || world_rank() != 0) << "periodic images should give rank 0 ghosts";
+  int rank0_has_ghost = has_ghost ? 1 : 0;  // ASSERT alike on every rank (a lone return would hang the others)
+  MPI_Bcast(&rank0_has_ghost, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  ASSERT_EQ(rank0_has_ghost, 1) << "periodic images should give rank 0 ghosts";
   const std::size_t g = p.n_local;
   Vec3 saved = has_ghost ? p.v[g] : Vec3::Zero();
   if (has_ghost) p.v[g][1] += 1e-9;
@@ -156,9 +158,9 @@ particles:
           break;
         }
       }
-  if (world_rank() == 0) {
-    ASSERT_LT(victim, pairs.size()) << "no touching pair with a ghost on rank 0";
-  }
+  int found = victim < pairs.size() ? 1 : 0;
+  MPI_Bcast(&found, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  ASSERT_EQ(found, 1) << "no touching pair with a ghost on rank 0";
   const auto saved_h = victim < pairs.size() ? pairs.history[victim] : contact::ContactHistory{};
   if (victim < pairs.size()) pairs.history[victim].tangential[2] = std::nextafter(pairs.history[victim].tangential[2], 1.0);
   const auto asym = parallel::check_history_symmetry(sim);

@@ -88,8 +88,9 @@ struct RunResult {
   std::size_t migrated_ids = 0;  // ids whose owner changed during the run
   double seconds = 0;
   double dt = 0;
-  std::size_t contacts = 0;
+  std::size_t contacts = 0, max_contacts = 0;  // at the end; largest seen every 100 steps
   long rebuilds = 0;
+  double kinetic = 0, max_overlap = 0;
 };
 
 RunResult parallel_run(const io::CaseConfig& c, long steps) {
@@ -99,6 +100,9 @@ RunResult parallel_run(const io::CaseConfig& c, long steps) {
   out.n = sim.global_count();
   const auto before = owner_ranks(sim, out.n);
   auto log = watch(sim, 50);
+  sim.add_hook([&out](engine::Simulation& s) {
+    if (s.step_count() % 100 == 0) out.max_contacts = std::max(out.max_contacts, s.contacts());
+  });
   sim.run_steps(steps);
   const auto after = owner_ranks(sim, out.n);
   for (std::size_t k = 0; k < out.n; ++k) out.migrated_ids += before[k] != after[k] && after[k] >= 0 ? 1 : 0;
@@ -106,6 +110,8 @@ RunResult parallel_run(const io::CaseConfig& c, long steps) {
   out.dt = sim.dt();
   out.contacts = sim.contacts();
   out.rebuilds = sim.rebuilds();
+  out.kinetic = sim.kinetic_energy();
+  out.max_overlap = sim.max_overlap_ratio();
   out.lost = sim.lost();
   out.checks = log->checks;
   out.failures = failures(*log);
@@ -122,10 +128,12 @@ void compare_with_reference(const io::CaseConfig& c, long steps, const std::stri
   note(what + ": " + std::to_string(par.n) + " particles, " + std::to_string(steps) + " steps, parallel " +
        StateDiff::fmt(par.seconds) + " s, reference " + StateDiff::fmt(sw.seconds()) + " s; " + d.describe() +
        "; migrated ids " + std::to_string(par.migrated_ids) + "; invariant checks " + std::to_string(par.checks) +
-       "; dt " + StateDiff::fmt(par.dt) + " s, contacts at end " + std::to_string(par.contacts) + ", rebuilds " +
+       "; dt " + StateDiff::fmt(par.dt) + " s, contacts at end " + std::to_string(par.contacts) + " (max " +
+       std::to_string(par.max_contacts) + "), rebuilds " +
        std::to_string(par.rebuilds));
   EXPECT_EQ(d.id_mismatch, 0.0) << d.describe();
   EXPECT_EQ(par.lost, ref_lost);
+  EXPECT_GT(par.max_contacts, par.n / 10) << "the case should have contacts";
   EXPECT_GE(par.checks, steps / 50);
   EXPECT_TRUE(par.failures.empty()) << par.failures;
   if (c.deterministic || world_size() == 1) {
@@ -150,15 +158,78 @@ TEST(MpiConsistency, Flow2dMatchesOneRankWithMigration) {
 TEST(MpiConsistency, Flow2dDeterministicIsBitwiseAndMigrates) {
   const auto c = flow_2d(true, 4000);
   const RunResult par = parallel_run(c, 4000);
-  const auto ref = reference_run(c, 4000);
+  // Global reductions of the reference at the end (rank 0), against the parallel run's.
+  double ref_sums[3] = {0, 0, 0};  // contacts, kinetic energy, max overlap ratio
+  const auto ref = reference_run(c, 4000, nullptr, [&ref_sums](engine::Simulation& s) {
+    s.add_hook([&ref_sums](engine::Simulation& r) {
+      if (r.step_count() != 4000) return;
+      ref_sums[0] = static_cast<double>(r.contacts());
+      ref_sums[1] = r.kinetic_energy();
+      ref_sums[2] = r.max_overlap_ratio();
+    });
+  });
+  MPI_Bcast(ref_sums, 3, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   const StateDiff d = compare(ref, par.state);
-  note("2-D flow deterministic: " + d.describe() + "; migrated ids " + std::to_string(par.migrated_ids));
+  note("2-D flow deterministic: " + d.describe() + "; migrated ids " + std::to_string(par.migrated_ids) + "; contacts " +
+       std::to_string(par.contacts) + " (reference " + std::to_string(static_cast<long>(ref_sums[0])) + "), kinetic energy " +
+       StateDiff::fmt(par.kinetic) + " (reference " + StateDiff::fmt(ref_sums[1]) + "), max overlap ratio " +
+       StateDiff::fmt(par.max_overlap) + " (reference " + StateDiff::fmt(ref_sums[2]) + ")");
+  EXPECT_EQ(static_cast<double>(par.contacts), ref_sums[0]);
+  EXPECT_NEAR(par.kinetic, ref_sums[1], 1e-12 * ref_sums[1]);
+  EXPECT_EQ(par.max_overlap, ref_sums[2]);
   EXPECT_EQ(d.id_mismatch, 0.0);
   EXPECT_EQ(d.bitwise_differing, 0.0) << d.describe();
   EXPECT_TRUE(par.failures.empty()) << par.failures;
   if (world_size() > 1) {
     EXPECT_GT(par.migrated_ids, 0u) << "the flow should carry particles across rank boundaries";
   }
+}
+
+// Sources and sinks in parallel: particles added at step 100 (all ranks pass the same list, each keeps
+// its own) and removed at step 200 are counted (global count == inserted - removed - lost), and the run
+// still matches the 1-rank run bitwise in deterministic mode.
+TEST(MpiConsistency, AddedAndRemovedParticlesAreCountedAndMatchOneRank) {
+  const auto c = flow_2d(true, 600);
+  std::vector<engine::ParticleSeed> seeds;
+  for (int k = 0; k < 24; ++k) {
+    engine::ParticleSeed s;
+    s.x = Vec3(0.07 + 0.0025 * (k % 8), 0.045 + 0.0025 * (k / 8), 0);
+    s.v = Vec3(-0.5, -1.0, 0);
+    s.radius = 0.001;
+    seeds.push_back(s);
+  }
+  auto setup = [&seeds](engine::Simulation& sim) {
+    sim.add_hook([&seeds](engine::Simulation& s) {
+      if (s.step_count() == 100) s.add_particles(seeds);
+      if (s.step_count() == 200) {
+        const auto& p = s.particles();
+        s.remove_particles([&p](std::size_t i) { return p.x[i][0] < 0.02 || p.gid[i] % 7 == 0; });
+      }
+    });
+  };
+  engine::Simulation sim(c, MPI_COMM_WORLD);
+  const std::size_t n0 = sim.global_count();
+  setup(sim);
+  // Invariants every 50 steps; the added particles are inserted at the rebuild of step 101.
+  auto log = std::make_shared<parallel::InvariantLog>();
+  sim.add_hook([&](engine::Simulation& s) {
+    if (s.step_count() % 50 != 0) return;
+    const auto rep = parallel::check_all(s, s.step_count() <= 100 ? n0 : n0 + seeds.size());
+    ++log->checks;
+    if (!rep.ok()) log->failures.push_back(rep);
+  });
+  sim.run_steps(600);
+  const auto ref = reference_run(c, 600, nullptr, setup);
+  const StateDiff d = compare(ref, sim.gather());
+  note("sources/sinks: " + std::to_string(n0) + " + " + std::to_string(seeds.size()) + " added, removed " +
+       std::to_string(sim.removed()) + ", lost " + std::to_string(sim.lost()) + ", count " + std::to_string(sim.global_count()) +
+       "; " + d.describe());
+  EXPECT_GT(sim.removed(), 0u);
+  EXPECT_EQ(sim.global_count(), n0 + seeds.size() - sim.removed() - sim.lost());
+  EXPECT_EQ(log->checks, 12);
+  EXPECT_TRUE(log->failures.empty()) << failures(*log);
+  EXPECT_EQ(d.id_mismatch, 0.0) << d.describe();
+  EXPECT_EQ(d.bitwise_differing, 0.0) << d.describe();
 }
 
 // The same rank count twice in one process: bitwise identical (default, non-deterministic summation).

@@ -144,8 +144,12 @@ void random_particles(io::CaseConfig& c, std::size_t n, double r_lo, double r_hi
   }
 }
 
-void run_and_check(const io::CaseConfig& c, long steps, const std::string& name) {
+void run_and_check(const io::CaseConfig& c, long steps, const std::string& name, int z_blocks = 0) {
   engine::Simulation sim(c, MPI_COMM_WORLD);
+  const auto nb = sim.decomposition().blocks();
+  if (z_blocks > 0) {
+    EXPECT_EQ(nb[2], z_blocks);
+  }
   std::string what;
   long checks = 1;
   std::size_t bad = check_lists(sim, what);
@@ -158,7 +162,8 @@ void run_and_check(const io::CaseConfig& c, long steps, const std::string& name)
     bad += check_lists(s, what);
   });
   sim.run_steps(steps);
-  note(name + ": " + std::to_string(sim.global_count()) + " particles, " + std::to_string(checks) + " rebuilds checked, " +
+  note(name + ": " + std::to_string(sim.global_count()) + " particles, blocks " + std::to_string(nb[0]) + "x" +
+       std::to_string(nb[1]) + "x" + std::to_string(nb[2]) + ", " + std::to_string(checks) + " rebuilds checked, " +
        std::to_string(bad) + " mismatches");
   EXPECT_EQ(bad, 0u) << what;
   EXPECT_GE(checks, steps / 25);
@@ -168,7 +173,7 @@ void run_and_check(const io::CaseConfig& c, long steps, const std::string& name)
 TEST(NeighborBruteForce, Periodic3dBoxAllAxes) {
   auto c = parse(R"(
 dimension: 3
-domain: {lo: [0, 0, 0], hi: [0.009, 0.008, 0.0075], periodic: [true, true, true]}
+domain: {lo: [0, 0, 0], hi: [0.009, 0.0075, 0.0045], periodic: [true, true, true]}
 time: {steps: 300, dt: auto, max_impact_speed: 2}
 gravity: [0, 0, 0]
 materials:
@@ -179,8 +184,9 @@ neighbor: {skin: 0.0003}
 particles:
   - {type: list, material: sand, radius: 0.001, positions: [[0.004, 0.004, 0.004]]}
 )");
-  random_particles(c, 140, 0.0004, 0.0009, 2.0, 21);
-  run_and_check(c, 300, "3-D periodic box");
+  random_particles(c, 90, 0.0004, 0.0009, 2.0, 21);  // 4 x 3 x 2 blocks: z has two
+  // Along z each of the two blocks is the other's neighbour on both sides (directly and across the seam).
+  run_and_check(c, 300, "3-D periodic box", 2);
 }
 
 TEST(NeighborBruteForce, TwoDimensionalBoxPeriodicAlongX) {

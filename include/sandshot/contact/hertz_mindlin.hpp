@@ -22,7 +22,10 @@ struct Material {
 
 // Which normal force scales the Coulomb cap and the rolling-torque cap (the paper does not say).
 enum class LimitForce {
-  hertz,         // elastic Hertz force K_n delta^1.5 (default): friction grows with the true contact area
+  repulsive,     // Hertz + dashpot (>= 0), cohesion excluded (default; LIGGGHTS): Coulomb's law with the
+                 // contact's compressive force, so a cohesive contact keeps the friction of its
+                 // adhesion-enlarged area, and a non-cohesive one obeys F_t <= mu F_n exactly
+  hertz,         // elastic Hertz force K_n delta^1.5 only
   net,           // |elastic + damping - pull-off|: the net normal force
   hertz_pulloff  // LAMMPS: |F_ne + 2 F_pulloff| with F_ne = Hertz - pull-off, i.e. Hertz + pull-off
 };
@@ -39,7 +42,7 @@ struct PairInput {  // physical inputs per interaction pair (particle-particle o
 };
 
 struct ModelOptions {
-  LimitForce limit_force = LimitForce::hertz;
+  LimitForce limit_force = LimitForce::repulsive;
   Tension tension = Tension::clipped;
 };
 
@@ -55,7 +58,7 @@ struct PairLaw {
   double rolling_damping_ratio = 1.0;
   double damping_normal_scaled = 0;      // damping_normal * sqrt(4/3 e_eq)
   double damping_tangential_scaled = 0;  // damping_tangential * sqrt(8 g_eq)
-  LimitForce limit_force = LimitForce::hertz;
+  LimitForce limit_force = LimitForce::repulsive;
   Tension tension = Tension::clipped;
 
   static PairLaw make(const Material& a, const Material& b, const PairInput& in, const ModelOptions& opt);
@@ -67,7 +70,7 @@ struct PairLaw {
 struct PairGeometry {
   Vec3 normal;          // unit, from j to i
   double overlap = 0;   // m, > 0 in contact
-  double radius_i = 0;  // m, lever arm of i
+  double radius_i = 0;  // m, lever arm of i: centre to contact point (R_i - delta/2; R - delta at a wall)
   double radius_j = 0;  // m, lever arm of j (0 for a wall)
   double r_eq = 0;      // m, R_i R_j / (R_i + R_j); R_i for a wall
   double r_min = 0;     // m, min(R_i, R_j); R_i for a wall
@@ -111,8 +114,9 @@ inline void rotate_into_plane(Vec3& h, const Vec3& n) {
 }
 
 // The normal force that scales the Coulomb and rolling caps.
-inline double limit_normal_force(LimitForce rule, double hertz, double net, double pulloff) {
+inline double limit_normal_force(LimitForce rule, double hertz, double visco, double net, double pulloff) {
   switch (rule) {
+    case LimitForce::repulsive: return visco > 0.0 ? visco : 0.0;
     case LimitForce::hertz: return hertz;
     case LimitForce::net: return std::abs(net);
     case LimitForce::hertz_pulloff: return hertz + pulloff;
@@ -136,7 +140,7 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
   // Both dashpots scale with sqrt(m_eq a): gamma_n = alpha sqrt(m 4/3 E a), gamma_t = alpha_t sqrt(m 8 G a).
   const double sqrt_ma = std::sqrt(g.m_eq * contact_radius);
   const double gamma_n = law.damping_normal_scaled * sqrt_ma;
-  // Velocity of i's contact point relative to j's: contact point of i is at -R_i n.
+  // Velocity of i's contact point relative to j's: the contact point is at -radius_i n from i.
   const Vec3 v_contact = g.v_rel - (g.radius_i * g.omega_i + g.radius_j * g.omega_j).cross(n);
   const double vn = v_contact.dot(n);
   const Vec3 vt = v_contact - vn * n;
@@ -144,7 +148,7 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
   if (law.tension == Tension::clipped && visco < 0.0) visco = 0.0;
   const double pulloff = law.pulloff_per_radius * g.r_min;
   const double net_normal = visco - pulloff;
-  const double limit = limit_normal_force(law.limit_force, hertz, net_normal, pulloff);
+  const double limit = limit_normal_force(law.limit_force, hertz, visco, net_normal, pulloff);
 
   // Tangential: Mindlin k_t = 8 G sqrt(R delta), incremental spring, Coulomb cap with spring rescaled.
   const double kt = 8.0 * law.g_eq * contact_radius;
@@ -156,8 +160,12 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
   const double ft_cap = law.friction * limit;
   const double ft2 = ft.squaredNorm();
   if (ft2 > ft_cap * ft_cap) {
+    // Slip: the force is the Coulomb cap along the trial direction, and the spring alone is set
+    // to carry it. (Storing -(F_t + gamma_t v_t)/k_t instead, as LAMMPS does, lets the next step's
+    // re-scaled k_t and dashpot pull the force below the cap: sliding impacts then transfer 6-20 %
+    // less tangential impulse than Coulomb's mu (1 + e) m v_n; Chung & Ooi CO-6/CO-7.)
     ft *= ft_cap / std::sqrt(ft2);
-    spring = -(ft + gamma_t * vt) / kt;
+    spring = -ft / kt;
   }
 
   out.force_i = net_normal * n + ft;
@@ -184,7 +192,7 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
     const double m2 = m_roll.squaredNorm();
     if (m2 > m_cap * m_cap) {
       m_roll *= m_cap / std::sqrt(m2);
-      angle = -(m_roll + eta * w_roll) / kr;
+      angle = -m_roll / kr;  // as for the tangential spring: the spring alone carries the cap
     }
     out.torque_i += m_roll;
     out.torque_j -= m_roll;

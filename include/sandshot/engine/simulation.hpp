@@ -18,6 +18,7 @@
 
 #include <array>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -37,9 +38,33 @@ struct ParticleState {  // one particle, for tests and probes (gathered by id)
   int material = 0;
 };
 
+// Everything a rank needs to continue a run exactly (checkpoints): its particles, the contact
+// histories they carry, counters, and named state of hooks (sources, probes). Captured right after
+// a neighbour rebuild (see request_rebuild), so a restart that rebuilds at once reproduces the same
+// lists and summation order.
+struct SimulationState {
+  double time = 0;
+  long step = 0;
+  GlobalId next_id = 0;
+  std::size_t lost = 0, removed = 0;
+  long rebuilds = 0;
+  ParticleStore particles;            // locals only
+  neighbor::HistoryRecords records;   // by local particle
+  std::map<std::string, std::vector<double>> extra;  // hook state by name (global, same on all ranks)
+};
+
 class Simulation {
  public:
   Simulation(io::CaseConfig config, MPI_Comm comm);
+  // Continue from a saved state (the particles may come from any rank count; they are
+  // redistributed). Forces and torques are taken from the state, not recomputed.
+  Simulation(io::CaseConfig config, MPI_Comm comm, SimulationState state);
+
+  // This rank's part of the state. Exact only right after a rebuild (rebuilt_this_step()).
+  SimulationState export_state() const;
+  bool rebuilt_this_step() const { return last_rebuild_step_ == step_; }
+  // Named state of hooks, saved in checkpoints (the same on every rank).
+  std::map<std::string, std::vector<double>>& extra_state() { return extra_; }
 
   // Advance one step / n steps / until time.end (or time.steps).
   void step();
@@ -92,7 +117,8 @@ class Simulation {
 
  private:
   void setup_laws();
-  void rebuild();
+  void setup_common(const std::vector<ParticleSeed>& seeds);
+  void rebuild(const neighbor::HistoryRecords* restored = nullptr);
   void compute_forces();
   template <bool Deterministic>
   void pair_forces();
@@ -121,6 +147,8 @@ class Simulation {
   double time_ = 0;
   long step_ = 0;
   long rebuilds_ = 0;
+  long last_rebuild_step_ = -1;
+  std::map<std::string, std::vector<double>> extra_;
   bool rebuild_requested_ = true;
   GlobalId next_id_ = 0;
   std::size_t lost_total_ = 0, removed_total_ = 0;
