@@ -36,15 +36,21 @@ add_library(sandshot_lib
   src/neighbor/neighbor_list.cpp
   src/parallel/decomposition.cpp
   src/parallel/comm.cpp
+  src/parallel/partition.cpp
   src/parallel/invariants.cpp
   src/io/config.cpp
   src/io/lammps_data.cpp
   src/io/thermo.cpp
   src/io/particle_io.cpp
+  src/io/checkpoint.cpp
+  src/io/snapshot.cpp
   src/engine/run.cpp
   src/engine/simulation.cpp
   src/engine/timestep.cpp
   src/engine/generators.cpp
+  src/cases/case_hooks.cpp
+  src/cases/sources.cpp
+  src/cases/probes.cpp
 )
 target_include_directories(sandshot_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(sandshot_lib SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})

@@ -4,6 +4,7 @@ include(GoogleTest)
 # Tier 1: unit tests (laws, geometry, config; no MPI ranks beyond 1).
 add_executable(sandshot_unit_tests
   unit/test_restitution_map.cpp
+  unit/test_timestep.cpp
   unit/test_geometry.cpp
   unit/test_stl.cpp
   unit/test_config.cpp
@@ -23,6 +24,7 @@ set_tests_properties(shell_scripts PROPERTIES LABELS unit)
 add_executable(sandshot_physics_tests
   support/mpi_gtest_main.cpp
   physics/test_engine_smoke.cpp
+  physics/test_walls.cpp
   physics/test_chung_ooi.cpp
   physics/test_rolling_sliding.cpp
   physics/test_cohesion_energy.cpp
@@ -55,3 +57,60 @@ endforeach()
 # The command-line contract and bad-input messages (tests/cli/test_cli.sh).
 add_test(NAME cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:sandshot> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_contract PROPERTIES LABELS unit ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# Checkpoints and snapshots (tests/checkpoint): bitwise restart, round trip, refusals and broken files at
+# 1 and 2 ranks; restarts across rank counts (2 -> 3, 3 -> 1, deterministic); signals and SIGKILL during
+# a checkpoint write under a real mpirun; the XDMF time series against its .h5 files.
+add_executable(sandshot_checkpoint_tests
+  support/mpi_gtest_main.cpp
+  checkpoint/test_checkpoint.cpp
+)
+target_link_libraries(sandshot_checkpoint_tests PRIVATE sandshot_lib GTest::gtest)
+target_include_directories(sandshot_checkpoint_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+sandshot_set_warnings(sandshot_checkpoint_tests)
+target_compile_definitions(sandshot_checkpoint_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set(_ckpt_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+foreach(np 1 2)
+  add_test(NAME checkpoint_np${np}
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe $<TARGET_FILE:sandshot_checkpoint_tests>
+                   --gtest_filter=Checkpoint.*)
+  set_tests_properties(checkpoint_np${np} PROPERTIES LABELS checkpoint TIMEOUT 120 ENVIRONMENT "${_ckpt_env}")
+endforeach()
+foreach(pair "2;3" "3;1")
+  list(GET pair 0 _from)
+  list(GET pair 1 _to)
+  set(_dir ${CMAKE_CURRENT_BINARY_DIR}/checkpoint_xrank_${_from}_${_to})
+  add_test(NAME checkpoint_xrank_${_from}to${_to}_write
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${_from} --oversubscribe $<TARGET_FILE:sandshot_checkpoint_tests>
+                   --gtest_filter=CrossRank.Write)
+  add_test(NAME checkpoint_xrank_${_from}to${_to}_read
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${_to} --oversubscribe $<TARGET_FILE:sandshot_checkpoint_tests>
+                   --gtest_filter=CrossRank.Read)
+  set_tests_properties(checkpoint_xrank_${_from}to${_to}_write PROPERTIES LABELS checkpoint TIMEOUT 120
+                       ENVIRONMENT "${_ckpt_env};SANDSHOT_XRANK_DIR=${_dir}" FIXTURES_SETUP ckpt_xrank_${_from}_${_to})
+  set_tests_properties(checkpoint_xrank_${_from}to${_to}_read PROPERTIES LABELS checkpoint TIMEOUT 120
+                       ENVIRONMENT "${_ckpt_env};SANDSHOT_XRANK_DIR=${_dir}" FIXTURES_REQUIRED ckpt_xrank_${_from}_${_to})
+endforeach()
+foreach(script test_signals test_sigkill test_xdmf)
+  add_test(NAME checkpoint_${script}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/${script}.sh $<TARGET_FILE:sandshot> ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/checkpoint_${script})
+  set_tests_properties(checkpoint_${script} PROPERTIES LABELS checkpoint TIMEOUT 90 ENVIRONMENT "${_ckpt_env}")
+endforeach()
+
+# Cases (tests/cases): the sand-pile case files, sources, probes and stop criteria; the small 2-D
+# pile end to end (each test < 60 s on one core).
+add_executable(sandshot_cases_tests
+  support/mpi_gtest_main.cpp
+  cases/test_sand_pile.cpp
+)
+target_link_libraries(sandshot_cases_tests PRIVATE sandshot_lib GTest::gtest)
+target_include_directories(sandshot_cases_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+sandshot_set_warnings(sandshot_cases_tests)
+target_compile_definitions(sandshot_cases_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(sandshot_cases_tests PROPERTIES LABELS cases TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+add_test(NAME cases_tests_np2
+         COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:sandshot_cases_tests>
+                 --gtest_filter=-*SmallPile*)
+set_tests_properties(cases_tests_np2 PROPERTIES LABELS cases TIMEOUT 120
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   run->add_option("case", case_file, "case file (YAML)")->required()->check(CLI::ExistingFile);
   run->add_option("--set", sets, "override a case key: key.path=value (repeatable)");
   run->add_option("--out", out_dir, "output folder (default: out)");
-  run->add_option("--restart", restart, "checkpoint file or 'latest' (not yet implemented)");
+  run->add_option("--restart", restart, "continue from a checkpoint file, or 'latest': the newest valid one in OUT/checkpoints");
   run->add_flag("--quiet", quiet, "no thermo lines on stdout (log.txt is still written)");
 
   auto* check = app.add_subcommand("check", "validate a case, print the resolved case and the time-step limits");
@@ -52,11 +52,14 @@ int main(int argc, char** argv) {
   try {
     const auto config = sandshot::io::load_case(case_file, parse_overrides(sets));
     if (*run) {
-      if (!restart.empty()) throw std::runtime_error("--restart: checkpoints are not implemented yet (issue 4)");
       sandshot::engine::RunOptions opt;
       opt.out_dir = out_dir;
       opt.quiet = quiet;
-      sandshot::engine::run_case(config, opt, MPI_COMM_WORLD);
+      opt.restart = restart;
+      const auto summary = sandshot::engine::run_case(config, opt, MPI_COMM_WORLD);
+      if (summary.interrupted && rank == 0)
+        std::fprintf(stderr, "sandshot: stopped by signal after writing checkpoint %s; continue with --restart latest\n",
+                     summary.last_checkpoint.c_str());
     } else if (*check) {
       const std::string text = sandshot::engine::describe_case(config, MPI_COMM_WORLD);
       if (rank == 0) std::cout << text;

@@ -1,8 +1,13 @@
+#include <sandshot/cases/case_hooks.hpp>
 #include <sandshot/engine/run.hpp>
+#include <sandshot/io/checkpoint.hpp>
 #include <sandshot/io/particle_io.hpp>
+#include <sandshot/io/snapshot.hpp>
 #include <sandshot/io/thermo.hpp>
 
 #include <chrono>
+#include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +15,30 @@
 
 namespace sandshot::engine {
 namespace {
+
+// Set by SIGUSR1/SIGTERM; the loop checks it collectively every step.
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+// Installs the stop handlers for the lifetime of a run and restores the previous ones.
+struct StopSignals {
+  struct sigaction old_usr1 {}, old_term {};
+  StopSignals() {
+    g_stop_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESTART;
+    sigaction(SIGUSR1, &sa, &old_usr1);
+    sigaction(SIGTERM, &sa, &old_term);
+  }
+  ~StopSignals() {
+    sigaction(SIGUSR1, &old_usr1, nullptr);
+    sigaction(SIGTERM, &old_term, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+};
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
@@ -38,19 +67,53 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
   namespace fs = std::filesystem;
   if (rank == 0) fs::create_directories(options.out_dir);
   MPI_Barrier(comm);
-  Simulation sim(config, comm);
+  const auto& out = config.output;
+  const std::string ckpt_dir = options.out_dir + "/checkpoints";
+  std::string restart_file;
+  std::vector<std::string> skipped;
+  std::unique_ptr<Simulation> sim_ptr;
+  if (!options.restart.empty()) {
+    restart_file = options.restart == "latest" ? io::latest_checkpoint(ckpt_dir, config, comm, &skipped) : options.restart;
+    sim_ptr = std::make_unique<Simulation>(config, comm, io::read_checkpoint(restart_file, config, comm));
+  } else {
+    sim_ptr = std::make_unique<Simulation>(config, comm);
+  }
+  Simulation& sim = *sim_ptr;
+  const long start_step = sim.step_count();
+  auto case_hooks = cases::make_case_hooks(config);
+  case_hooks->attach(sim);
   io::ThermoLog thermo(sim, options.out_dir + "/log.txt", !options.quiet);
   thermo.message("sandshot " SANDSHOT_VERSION ": " + config.file + " on " + std::to_string(sim.ranks()) + " rank(s), " +
                  std::to_string(sim.global_count()) + " particles, dimension " + std::to_string(config.dimension));
   thermo.message(limits_text(sim.limits()));
+  for (const auto& w : skipped) thermo.message("warning: skipping invalid checkpoint " + w);
+  if (!restart_file.empty())
+    thermo.message("restarted from " + restart_file + " at step " + std::to_string(start_step) + ", time " +
+                   std::to_string(sim.time()) + " s");
   const long total = sim.total_steps();
-  const auto& out = config.output;
+  StopSignals stop_signals;
+  RunSummary summary;
+  std::unique_ptr<io::SnapshotSeries> snapshots;
+  if (out.snapshot_every > 0) snapshots = std::make_unique<io::SnapshotSeries>(options.out_dir, comm, restart_file.empty() ? -1 : start_step);
+  double last_ckpt_wall = now();
+  auto write_checkpoint = [&](const char* why) {
+    const double t0 = now();
+    summary.last_checkpoint = io::save_checkpoint(ckpt_dir, sim.export_state(), config, comm, out.keep_checkpoints);
+    last_ckpt_wall = now();
+    char msg[512];
+    std::snprintf(msg, sizeof msg, "checkpoint (%s) at step %ld: %s (%.3g s)", why, sim.step_count(),
+                  summary.last_checkpoint.c_str(), last_ckpt_wall - t0);
+    thermo.message(msg);
+  };
 
   // Tracked particles: one row per particle per track step, written by rank 0.
   std::ofstream track;
   if (!out.track_ids.empty() && rank == 0) {
-    track.open(options.out_dir + "/track.csv");
-    track << "step,time,id,x,y,z,vx,vy,vz,wx,wy,wz\n";
+    // A restart appends to the file of the interrupted run (rows after the checkpoint repeat).
+    const std::string track_path = options.out_dir + "/track.csv";
+    const bool append = !restart_file.empty() && fs::exists(track_path);
+    track.open(track_path, append ? std::ios::app : std::ios::trunc);
+    if (!append) track << "step,time,id,x,y,z,vx,vy,vz,wx,wy,wz\n";
     track.precision(17);
   }
   auto write_track = [&](Simulation& s) {
@@ -66,27 +129,58 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
       track << '\n';
     }
   };
-  write_track(sim);
+  if (restart_file.empty()) write_track(sim);
+  if (snapshots && restart_file.empty()) snapshots->write(sim.particles(), sim.time(), sim.step_count());
   thermo.header();
   thermo.line(total);
   double t_timed = now();
-  long timed_from = std::min(out.timed_from_step, total);
+  const long timed_from = std::max(std::min(out.timed_from_step, total), start_step);
   const double t_start = now();
   for (long k = sim.step_count(); k < total; ++k) {
     if (sim.step_count() == timed_from) {
       MPI_Barrier(comm);
       t_timed = now();
     }
+    // Is a checkpoint due after this step? Decided collectively (signals anywhere, rank 0's clock).
+    const long next = sim.step_count() + 1;
+    int flags[2] = {g_stop_signal != 0 ? 1 : 0, 0};
+    if (rank == 0 && out.checkpoint_wall_minutes > 0 && now() - last_ckpt_wall >= 60.0 * out.checkpoint_wall_minutes) flags[1] = 1;
+    MPI_Allreduce(MPI_IN_PLACE, flags, 2, MPI_INT, MPI_MAX, comm);
+    const bool stop = flags[0] != 0;
+    const char* why = nullptr;
+    if (stop) why = "signal";
+    else if (out.checkpoint_every > 0 && next % out.checkpoint_every == 0) why = "step interval";
+    else if (out.checkpoint_every_seconds > 0 &&
+             std::floor(static_cast<double>(next) * sim.dt() / out.checkpoint_every_seconds) >
+                 std::floor(static_cast<double>(next - 1) * sim.dt() / out.checkpoint_every_seconds))
+      why = "simulated-time interval";
+    else if (flags[1]) why = "wall-clock interval";
+    // Taken right after a rebuild, so that a restart (which rebuilds at once) continues exactly.
+    if (why) sim.request_rebuild();
     sim.step();
     write_track(sim);
     if (out.thermo_every > 0 && (sim.step_count() % out.thermo_every == 0 || sim.step_count() == total)) thermo.line(total);
+    if (snapshots && sim.step_count() % out.snapshot_every == 0) snapshots->write(sim.particles(), sim.time(), sim.step_count());
+    if (why) write_checkpoint(why);
+    if (stop) {
+      if (out.thermo_every > 0 && sim.step_count() % out.thermo_every != 0) thermo.line(total);
+      thermo.message("stopped by signal " + std::to_string(static_cast<int>(g_stop_signal)) + " at step " +
+                     std::to_string(sim.step_count()) + " after writing " + summary.last_checkpoint +
+                     "; continue with --restart latest");
+      summary.interrupted = true;
+      break;
+    }
+    if (case_hooks->done(sim)) {
+      thermo.line(total);
+      thermo.message("case reports done at step " + std::to_string(sim.step_count()));
+      break;
+    }
   }
   MPI_Barrier(comm);
   const double t_end = now();
-  RunSummary summary;
   summary.steps = sim.step_count();
-  summary.timed_steps = total - timed_from;
-  summary.loop_seconds = t_end - (timed_from > 0 ? t_timed : t_start);
+  summary.timed_steps = std::max(0L, sim.step_count() - timed_from);
+  summary.loop_seconds = t_end - (timed_from > start_step ? t_timed : t_start);
   summary.particles = sim.global_count();
   summary.lost = sim.lost();
   summary.removed = sim.removed();
@@ -129,16 +223,20 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
   }
   thermo.message("particles: " + std::to_string(summary.particles) + " at the end, lost (left the domain) " +
                  std::to_string(summary.lost) + ", removed by sinks " + std::to_string(summary.removed) +
-                 "; neighbour rebuilds " + std::to_string(sim.rebuilds()));
+                 "; neighbour rebuilds " + std::to_string(sim.rebuilds()) + ", load rebalances " +
+                 std::to_string(sim.rebalances()));
+  if (summary.interrupted) return summary;  // no final.h5 / observables.json for an unfinished run
   if (out.final_state) io::write_particles_h5(options.out_dir + "/final.h5", sim.particles(), sim.time(), sim.step_count(), comm);
   const double ke = sim.kinetic_energy();
+  const std::string case_json = case_hooks->observables_json(sim);
   if (rank == 0) {
     std::ofstream obs(options.out_dir + "/observables.json");
     obs.precision(17);
     obs << "{\n  \"particles\": {\"value\": " << summary.particles << ", \"unit\": \"1\", \"std\": null},\n"
         << "  \"lost\": {\"value\": " << summary.lost << ", \"unit\": \"1\", \"std\": null},\n"
         << "  \"kinetic_energy\": {\"value\": " << ke << ", \"unit\": \"J\", \"std\": null},\n"
-        << "  \"time\": {\"value\": " << sim.time() << ", \"unit\": \"s\", \"std\": null}\n}\n";
+        << "  \"time\": {\"value\": " << sim.time() << ", \"unit\": \"s\", \"std\": null}"
+        << (case_json.empty() ? "" : ",\n" + case_json) << "\n}\n";
   }
   return summary;
 }

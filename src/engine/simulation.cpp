@@ -1,4 +1,5 @@
 #include <sandshot/engine/simulation.hpp>
+#include <sandshot/parallel/partition.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -184,7 +185,40 @@ std::size_t Simulation::remove_particles(const std::function<bool(std::size_t)>&
   return n;
 }
 
+void Simulation::maybe_rebalance() {
+  const auto& bal = config_.balance;
+  if (nranks_ == 1 || bal.method == "none" || rebuilds_ == 0 || rebuilds_ % bal.check_every != 0) return;
+  ScopedTimer t(times_.comm);
+  // Work per particle: itself plus its pair and wall entries (the contact work), from the current
+  // lists. Counts, not timers, decide, so that a run repeats bitwise on the same rank count; the
+  // thermo line reports the measured (time) imbalance beside it.
+  const std::size_t nb = dec_->block_count();
+  std::vector<double> cost(nb, 0.0), count(nb, 0.0);
+  double mine = 0;
+  for (std::size_t i = 0; i < p_.n_local; ++i) {
+    const auto b = static_cast<std::size_t>(dec_->block_of(p_.x[i]));
+    double work = 1.0;
+    if (pairs_.offset.size() == p_.n_local + 1) work += pairs_.offset[i + 1] - pairs_.offset[i];
+    if (wall_list_.offset.size() == p_.n_local + 1) work += wall_list_.offset[i + 1] - wall_list_.offset[i];
+    cost[b] += work;
+    count[b] += 1.0;
+    mine += work;
+  }
+  std::vector<double> per_rank(static_cast<std::size_t>(nranks_));
+  MPI_Allgather(&mine, 1, MPI_DOUBLE, per_rank.data(), 1, MPI_DOUBLE, comm_);
+  last_imbalance_ = parallel::imbalance_of(per_rank);
+  if (last_imbalance_ <= bal.threshold) return;
+  MPI_Allreduce(MPI_IN_PLACE, cost.data(), static_cast<int>(nb), MPI_DOUBLE, MPI_SUM, comm_);
+  MPI_Allreduce(MPI_IN_PLACE, count.data(), static_cast<int>(nb), MPI_DOUBLE, MPI_SUM, comm_);
+  for (auto& c : cost) c += 1e-3;  // empty space still gets spread
+  std::vector<int> owners = bal.method == "metis" ? parallel::metis_partition(*dec_, cost, count)
+                                                  : parallel::relabel_to_keep(dec_->slab_partition(cost), dec_->owners(), count, nranks_);
+  dec_->set_owners(std::move(owners));
+  ++rebalances_;
+}
+
 void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
+  if (!restored) maybe_rebalance();
   neighbor::HistoryRecords records;
   {
     ScopedTimer t(times_.neighbor);

@@ -344,7 +344,18 @@ class Parser {
       if (auto s = m.get("min_radius")) cfg.neighbor.min_radius = non_negative(*s);
       m.done();
     }
+    if (auto v = root.get("balance")) {
+      const Map m = v->map();
+      if (auto s = m.get("method")) cfg.balance.method = s->choice({"metis", "slab", "none"});
+      if (auto s = m.get("check_every")) cfg.balance.check_every = positive_long(*s);
+      if (auto s = m.get("threshold")) cfg.balance.threshold = positive(*s);
+      m.done();
+    }
     if (auto v = root.get("output")) cfg.output = output(*v);
+    if (auto v = root.get("sources"))
+      for (const auto& item : v->sequence()) cfg.sources.push_back(source(item, cfg));
+    if (auto v = root.get("probes")) cfg.probes = probes(*v);
+    if (auto v = root.get("stop")) cfg.stop = stop(*v);
     root.done();
 
     check_pairs(cfg, inter, root);
@@ -644,8 +655,133 @@ class Parser {
     }
     o.final_state = m.boolean("final_state", true);
     if (auto t = m.get("timed_from_step")) o.timed_from_step = non_negative_long(*t);
+    if (auto c = m.get("checkpoint_every")) o.checkpoint_every = non_negative_long(*c);
+    if (auto c = m.get("checkpoint_every_seconds")) o.checkpoint_every_seconds = non_negative(*c);
+    if (auto c = m.get("checkpoint_wall_minutes")) o.checkpoint_wall_minutes = non_negative(*c);
+    if (auto c = m.get("keep_checkpoints")) o.keep_checkpoints = positive_long(*c);
     m.done();
     return o;
+  }
+
+  // `sources:` (cases): a typed entry per source.
+  SourceConfig source(const Value& v, const CaseConfig& cfg) {
+    const std::size_t index = cfg.sources.size();
+    const Map m = v.map();
+    SourceConfig s;
+    s.kind = m.need("type").choice({"line"});
+    s.name = "source" + std::to_string(index);
+    if (auto n = m.get("name")) s.name = n->string();
+    for (const auto& other : cfg.sources)
+      if (other.name == s.name) v.fail("duplicate source name '" + s.name + "'");
+    const Value mv = m.need("material");
+    s.material = material_name(mv, cfg);
+    const Value rv = m.need("radius");
+    s.radius = positive(rv);
+    s.from = m.need("from").vec(dim_);
+    const Value tv = m.need("to");
+    s.to = tv.vec(dim_);
+    const Value pv = m.need("points");
+    s.points = positive_long(pv);
+    if (s.points > 1 && (s.to - s.from).norm() == 0.0) tv.fail("'from' and 'to' must differ when points > 1");
+    if (s.points == 1 && (s.to - s.from).norm() != 0.0) pv.fail("one point needs from == to (the point)");
+    s.rate = positive(m.need("rate"));
+    if (auto vel = m.get("velocity")) s.velocity = vel->vec(dim_);
+    s.count = static_cast<std::size_t>(positive_long(m.need("count")));
+    if (auto st = m.get("start")) s.start = non_negative(*st);
+    if (auto iv = m.get("interval")) {
+      if (!(iv->is_scalar() && iv->node().Scalar() == "auto")) s.interval = positive(*iv);
+    }
+    if (s.interval == 0.0 && s.velocity.norm() == 0.0)
+      v.fail("give 'interval' (s) or a non-zero 'velocity' (the automatic interval is 2.2 R / |velocity|)");
+    if (auto sd = m.get("seed")) {
+      const long long seed = sd->integer();
+      require(seed >= 0, *sd, "must not be negative, got " + sd->node().Scalar());
+      s.seed = static_cast<std::uint64_t>(seed);
+    }
+    m.done();
+    // The points must lie inside the domain on non-periodic axes (with the particle's radius).
+    for (const Vec3& x : {s.from, s.to})
+      for (int k = 0; k < used_axes(dim_); ++k)
+        if (!cfg.domain.periodic[static_cast<std::size_t>(k)] &&
+            (x[k] - s.radius < cfg.domain.lo[k] || x[k] + s.radius > cfg.domain.hi[k]))
+          tv.fail(std::string("the injection segment (with the radius) reaches outside the domain on ") + axis_name(k));
+    // The neighbour cutoff must allow the radius (the engine sizes it from the initial particles and
+    // neighbor.max_radius only).
+    double largest = cfg.neighbor.max_radius;
+    bool unknown = false;
+    for (const auto& b : cfg.particles) {
+      if (b.kind == "lammps_data") unknown = true;
+      largest = std::max(largest, b.radius);
+    }
+    if (!unknown && s.radius > largest * (1 + 1e-12))
+      rv.fail("radius " + std::to_string(s.radius) + " exceeds the largest radius the neighbour cutoff is sized for (" +
+              std::to_string(largest) + "); set neighbor.max_radius");
+    // Its particles meet each other and every wall material.
+    if (!cfg.interaction(s.material, s.material))
+      mv.fail("no interaction for the pair (" + s.material + ", " + s.material + "): particles of this source meet each other");
+    for (const auto& w : cfg.walls) {
+      const std::string& wm = cfg.materials[static_cast<std::size_t>(w.wall.material)].name;
+      if (!cfg.interaction(s.material, wm))
+        mv.fail("no interaction for the pair (" + s.material + ", " + wm + "): particles of this source meet walls of '" + wm + "'");
+    }
+    for (const auto& b : cfg.particles)
+      if (!cfg.interaction(s.material, b.material))
+        mv.fail("no interaction for the pair (" + s.material + ", " + b.material + "): particles of this source meet particles of '" +
+                b.material + "'");
+    return s;
+  }
+
+  // `probes:` (cases): a map of probe kinds.
+  ProbesConfig probes(const Value& v) {
+    const Map m = v.map();
+    ProbesConfig p;
+    if (auto pv = m.get("pile")) {
+      const Map q = pv->map();
+      PileProbeConfig& c = p.pile;
+      c.enabled = true;
+      const Value bv = q.need("box");
+      const Map b = bv.map();
+      c.box_lo = b.need("lo").vec(dim_);
+      const Value hv = b.need("hi");
+      c.box_hi = hv.vec(dim_);
+      b.done();
+      check_box(hv, c.box_lo, c.box_hi, dim_);
+      if (auto t = q.get("count_top")) {
+        c.count_top = t->number();
+        require(c.count_top > c.box_hi.y(), *t, "must be above the rim (box.hi y = " + std::to_string(c.box_hi.y()) + ")");
+      }
+      if (auto w = q.get("bin_width")) c.bin_width = positive(*w);
+      if (auto r = q.get("profile_range")) {
+        const auto items = r->sequence();
+        if (items.size() != 2) r->fail("expected [x_min, x_max], got " + std::to_string(items.size()) + " numbers");
+        const std::array<double, 2> range{items[0].number(), items[1].number()};
+        require(range[1] > range[0], *r, "x_max must exceed x_min");
+        c.profile_range = range;
+      }
+      if (auto r = q.get("rest_speed")) c.rest_speed = positive(*r);
+      if (auto o = q.get("overlap_every")) c.overlap_every = non_negative_long(*o);
+      q.done();
+    }
+    m.done();
+    return p;
+  }
+
+  // `stop:` (cases): early-stop criteria.
+  StopConfig stop(const Value& v) {
+    const Map m = v.map();
+    StopConfig s;
+    if (auto av = m.get("at_rest")) {
+      const Map a = av->map();
+      AtRestConfig& c = s.at_rest;
+      c.enabled = true;
+      if (auto t = a.get("after")) c.after = non_negative(*t);
+      c.energy_per_particle = positive(a.need("energy_per_particle"));
+      if (auto h = a.get("hold")) c.hold = non_negative(*h);
+      if (auto e = a.get("every")) c.every = positive_long(*e);
+      a.done();
+    }
+    m.done();
+    return s;
   }
 
   // Every pair of materials that can meet needs an interaction: particle-particle for all

@@ -38,6 +38,9 @@ particles:
 )");
   c.time.dt = dt;
   c.neighbor.skin = skin;
+  // A fixed owner map (slabs along x), so that the ranks on either side of the seam are known: the
+  // default load balance, decided from measured times, may move the slabs at any check.
+  c.balance.method = "none";
   const double v = 0.75 * skin / dt;
   // Touching (overlap 1e-6 m) side by side in y, sliding past each other in z.
   // Ids 2 and 3: touching one behind the other along x, so that for some steps the pair straddles

@@ -233,23 +233,47 @@ TEST(MpiConsistency, AddedAndRemovedParticlesAreCountedAndMatchOneRank) {
 }
 
 // The same rank count twice in one process: bitwise identical (default, non-deterministic summation).
-TEST(MpiConsistency, RunToRunIsBitwiseIdentical) {
-  const auto c = flow_2d(false, 1500);
-  std::vector<engine::ParticleState> first, second;
-  for (auto* out : {&first, &second}) {
+// Returns the number of particles that differ in any bit of x, v, omega, force or torque, and the
+// rebalances of each run.
+std::size_t twice(const io::CaseConfig& c, long steps, long rebalances[2]) {
+  std::vector<engine::ParticleState> runs[2];
+  for (int k = 0; k < 2; ++k) {
     engine::Simulation sim(c, MPI_COMM_WORLD);
-    sim.run_steps(1500);
-    *out = sim.gather();
+    sim.run_steps(steps);
+    runs[k] = sim.gather();
+    rebalances[k] = sim.rebalances();
   }
-  ASSERT_EQ(first.size(), second.size());
+  if (runs[0].size() != runs[1].size()) return std::max(runs[0].size(), runs[1].size());
   std::size_t differing = 0;
-  for (std::size_t k = 0; k < first.size(); ++k) {
-    const auto &a = first[k], &b = second[k];
+  for (std::size_t k = 0; k < runs[0].size(); ++k) {
+    const auto &a = runs[0][k], &b = runs[1][k];
     const bool same = a.id == b.id && same_bits(a.x, b.x) && same_bits(a.v, b.v) && same_bits(a.omega, b.omega) &&
                       same_bits(a.force, b.force) && same_bits(a.torque, b.torque);
     differing += same ? 0 : 1;
   }
-  EXPECT_EQ(differing, 0u) << "particles differing between two identical runs";
+  return differing;
+}
+
+// With the default load balancing (decided from measured compute times).
+TEST(MpiConsistency, RunToRunIsBitwiseIdentical) {
+  long reb[2];
+  const std::size_t differing = twice(flow_2d(false, 1500), 1500, reb);
+  note("run to run (default balance): " + std::to_string(differing) + " particles differ; rebalances " +
+       std::to_string(reb[0]) + " and " + std::to_string(reb[1]));
+  EXPECT_EQ(differing, 0u) << "particles differing between two identical runs (rebalances " << reb[0] << " and " << reb[1]
+                           << "): a load balance decided from wall-clock times changes the owners, and with them the "
+                              "order in which forces are summed";
+}
+
+// Without load balancing the run is reproducible (this isolates the cause of a failure above).
+TEST(MpiConsistency, RunToRunIsBitwiseIdenticalWithoutRebalancing) {
+  auto c = flow_2d(false, 1500);
+  c.balance.method = "none";
+  long reb[2];
+  const std::size_t differing = twice(c, 1500, reb);
+  note("run to run (balance: none): " + std::to_string(differing) + " particles differ");
+  EXPECT_EQ(differing, 0u);
+  EXPECT_EQ(reb[0], 0);
 }
 
 }  // namespace

@@ -154,6 +154,7 @@ void run_and_check(const io::CaseConfig& c, long steps, const std::string& name,
   long checks = 1;
   std::size_t bad = check_lists(sim, what);
   long last = sim.rebuilds();
+  auto log = watch(sim, 25);
   sim.add_hook([&](engine::Simulation& s) {
     if (s.step_count() % 25 == 0) s.request_rebuild();
     if (s.rebuilds() == last) return;
@@ -168,6 +169,7 @@ void run_and_check(const io::CaseConfig& c, long steps, const std::string& name,
   EXPECT_EQ(bad, 0u) << what;
   EXPECT_GE(checks, steps / 25);
   EXPECT_EQ(sim.lost(), 0u);
+  EXPECT_TRUE(log->failures.empty()) << failures(*log);
 }
 
 TEST(NeighborBruteForce, Periodic3dBoxAllAxes) {
@@ -208,6 +210,31 @@ particles:
 )");
   random_particles(c, 60, 0.0003, 0.0008, 2.0, 5);
   run_and_check(c, 300, "2-D box periodic in x");
+}
+
+}  // namespace
+
+namespace {
+
+// The smallest periodic box: two blocks per axis, so every block is its neighbours' neighbour on both
+// sides (one direct copy and one across the seam, to the same rank), and at 3-4 ranks some ranks own
+// no block at all.
+TEST(NeighborBruteForce, TinyPeriodicBoxTwoBlocksPerAxis) {
+  auto c = parse(R"(
+dimension: 3
+domain: {lo: [0, 0, 0], hi: [0.0045, 0.0044, 0.0043], periodic: [true, true, true]}
+time: {steps: 300, dt: auto, max_impact_speed: 2}
+gravity: [0, 0, 0]
+materials:
+  sand: {youngs_modulus: 1.0e6, poisson_ratio: 0.3, density: 2500}
+interactions:
+  - {materials: [sand, sand], restitution: 0.5, friction: 0.5, cohesion_energy: 0.05}
+neighbor: {skin: 0.0003}
+particles:
+  - {type: list, material: sand, radius: 0.001, positions: [[0.002, 0.002, 0.002]]}
+)");
+  random_particles(c, 18, 0.0004, 0.0009, 2.0, 8);
+  run_and_check(c, 300, "tiny periodic box", 2);
 }
 
 }  // namespace

@@ -76,8 +76,8 @@ std::string inter_line(const char* a, const char* b, const Inter& in0) {
          ", friction: " + num(in.friction) + ", tangential_damping: " + (in.tangential_damping ? "true" : "false") + "}\n";
 }
 
-struct Options {
-  std::string limit_force = "hertz";
+struct Options {  // default: the engine's default law (limit_force repulsive, tension clipped)
+  std::string limit_force = "repulsive";
   std::string tension = "clipped";
 };
 
@@ -120,6 +120,10 @@ struct ImpactResult {
   double d_max = 0, f_max = 0;
   double t_in = std::numeric_limits<double>::quiet_NaN(), t_out = std::numeric_limits<double>::quiet_NaN();
   double hertz_rel = 0;  // worst |F - K d^1.5| / (K d^1.5) during contact (when k_hertz > 0)
+  // Normal impulse J = sum F_n dt and its overlap moment M = sum delta F_n dt (velocity Verlet applies exactly
+  // dt sum F_k): the contact-point lever arm R - c delta (c = 1 at a wall, 1/2 for a pair of one material)
+  // turns the rigid-body spin change mu R J / I into mu (R J - c M) / I in gross sliding.
+  double impulse = 0, overlap_moment = 0;
   bool separated = false;
   std::vector<ParticleState> after;
   std::vector<std::vector<double>> trace;  // per step: x, v of every particle (for mesh/plane comparisons)
@@ -142,6 +146,8 @@ ImpactResult run_impact(Simulation& sim, const std::function<double(Simulation&)
       r.d_max = std::max(r.d_max, o);
       const double f = normal_force(sim);
       r.f_max = std::max(r.f_max, f);
+      r.impulse += f * dt;
+      r.overlap_moment += o * f * dt;
       if (k_hertz > 0) r.hertz_rel = std::max(r.hertz_rel, std::abs(f - k_hertz * std::pow(o, 1.5)) / (k_hertz * std::pow(o, 1.5)));
     }
     if (keep_trace) {
@@ -377,8 +383,9 @@ void check_co4_sliding(const Mat& m, const Options& opt) {
 }  // namespace
 
 // The gross-sliding closed forms assume the Coulomb cap scales with the full normal force (the impulse
-// m(1+e)V_n): contact.limit_force: net. The default (hertz: the elastic part only) is reported by
-// ChungOoi4.GrossSlidingDefaultLimitForceReport.
+// m(1+e)V_n): contact.limit_force net or the default repulsive (identical without cohesion; `hertz`, the elastic
+// part only, misses the dashpot's share). Gross sliding throughout the contact needs the slip not to reverse:
+// tan(theta) >= (1 + 1/k) mu (1 + e) = 3.5 x 0.092 x 1.98 = 0.638, theta >= 32.5 deg; gated from 35 deg.
 TEST(ChungOoi4, GrossSlidingAluminiumOxide) {
   Options opt;
   opt.limit_force = "net";
@@ -389,7 +396,8 @@ TEST(ChungOoi4, GrossSlidingAluminiumAlloy) {
   opt.limit_force = "net";
   check_co4_sliding(kAlAlloy, opt);
 }
-TEST(ChungOoi4, GrossSlidingDefaultLimitForce) { check_co4_sliding(kAlOxide, Options{}); }
+TEST(ChungOoi4, GrossSlidingDefaultLaw) { check_co4_sliding(kAlOxide, Options{}); }
+TEST(ChungOoi4, GrossSlidingDefaultLawAluminiumAlloy) { check_co4_sliding(kAlAlloy, Options{}); }
 
 TEST(ChungOoi4, StickRegionAluminiumOxideVsDigitized) {
   // C&O CO-4 digitized stick/micro-slip table (Al oxide), tolerance e_t +-0.03, w' +-5 %, theta' +-1.5 deg.
@@ -401,7 +409,7 @@ TEST(ChungOoi4, StickRegionAluminiumOxideVsDigitized) {
   const double w[] = {19, 213, 378, 511, 599, 617};
   const double tho[] = {3.8, -1.6, -5.5, -7.5, -7.5, -3.5};
   for (bool td : {true, false}) {
-    for (const char* lf : {"hertz", "net"}) {
+    for (const char* lf : {"repulsive", "hertz", "net"}) {
       Options opt;
       opt.limit_force = lf;
       int bad = 0;
@@ -413,8 +421,8 @@ TEST(ChungOoi4, StickRegionAluminiumOxideVsDigitized) {
         bad += ok ? 0 : 1;
         std::printf("[CO-4 stick td=%d limit=%s] theta %4.1f: e_t %.4f (ref %.3f)  |w'| %.1f (ref %.0f)  theta' %.2f (ref %.1f) %s\n",
                     td, lf, th[k], o.e_t, et[k], o.w, w[k], o.theta_out_deg, tho[k], strict ? "ok" : ok ? "ok (w' only with read-off)" : "OUT");
-        // Gate only the default law (tangential_damping true, limit_force hertz); others are reported.
-        if (td && std::string(lf) == "hertz") {
+        // Gate only the default law (tangential_damping true, limit_force repulsive); others are reported.
+        if (td && std::string(lf) == "repulsive") {
           EXPECT_NEAR(o.e_t, et[k], 0.03) << th[k];
           EXPECT_NEAR(o.w, w[k], w_tol) << th[k];
           EXPECT_NEAR(o.theta_out_deg, tho[k], 1.5) << th[k];
@@ -431,6 +439,7 @@ namespace {
 
 struct Co5 {
   double psi2, om;
+  double eps;  // <delta>_F / R: impulse-weighted overlap over the radius (measured)
 };
 
 Co5 co5_run(const Mat& m, double r, double psi1) {
@@ -440,23 +449,42 @@ Co5 co5_run(const Mat& m, double r, double psi1) {
   EXPECT_TRUE(res.separated);
   const auto& s = res.after[0];
   const double w = -s.omega[2];
-  return {(s.v[0] - r * w) / (mu * s.v[1]), -r * w / (mu * vn)};
+  return {(s.v[0] - r * w) / (mu * s.v[1]), -r * w / (mu * vn), res.overlap_moment / (res.impulse * r)};
+}
+
+// The rigid-body closed forms Psi2 = Psi1 - 7, Om = -5 take the lever arm of the friction force as R. The law
+// uses the distance to the contact point, R - delta (the wall surface), so in gross sliding the spin change is
+// 5 mu V_n (1 - eps) / R with eps = <delta>_F / R the impulse-weighted overlap: Om = -5 (1 - eps),
+// Psi2 = Psi1 - 7 + 5 eps (the linear impulse mu (1 + e) m V_n is unchanged). For the elastic (e = 1) Hertz
+// impact eps has a closed form: <delta>_F = int delta F dt / int F dt = (5/4) d_max int_0^1 u^2.5 (1 - u^2.5)^-1/2
+// du = (1/2) B(1.4, 1/2) d_max = 0.81758 d_max. Size: steel eps = 1.3e-3 (Om shift 0.007), polyethylene
+// eps = 2.2e-2 (Om shift 0.11, beyond the +-0.03 band of the rigid-body form: why the rigid-body gate failed).
+double co5_eps(const Mat& m) {
+  const double r = 0.01, vn = 5.0;  // eps = <delta>_F / R is scale-free (d_max is proportional to R)
+  const double beta = std::tgamma(1.4) * std::tgamma(0.5) / std::tgamma(1.9);
+  return 0.5 * beta * hertz_dmax(e_star_rigid(m), r, sphere_mass(m, r), vn) / r;
 }
 
 void check_co5(const Mat& m, const double (*micro)[2]) {
+  const double eps = co5_eps(m);
   for (double psi1 : {5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 15.0}) {
     const auto a = co5_run(m, 1e-5, psi1);
     const auto b = co5_run(m, 0.01, psi1);
-    std::printf("[CO-5 %s] Psi1 %5.2f: Psi2 %.5f (ref %.2f)  Om %.5f (ref -5)  |R=1e-5 vs R=0.01| %.2e %.2e\n", m.name, psi1,
-                a.psi2, psi1 - 7, a.om, std::abs(a.psi2 - b.psi2), std::abs(a.om - b.om));
+    std::printf("[CO-5 %s] Psi1 %5.2f: Psi2 %.5f (ref %.5f; rigid arm %.2f)  Om %.5f (ref %.5f; rigid arm -5)  eps %.4e "
+                "(closed form %.4e)  |R=1e-5 vs R=0.01| %.2e %.2e\n",
+                m.name, psi1, a.psi2, psi1 - 7 + 5 * eps, psi1 - 7, a.om, -5 * (1 - eps), a.eps, eps, std::abs(a.psi2 - b.psi2),
+                std::abs(a.om - b.om));
     // C&O CO-5: normalised results do not depend on scale (R = 1e-5 vs 0.01 m agree to 1e-6).
     EXPECT_NEAR(a.psi2, b.psi2, 1e-6);
     EXPECT_NEAR(a.om, b.om, 1e-6);
-    // C&O CO-5 gross sliding: Psi2 = Psi1 - 7, Om = -5, +-0.03 absolute. Sliding throughout the contact needs
-    // Psi1 >= 3.5 (1 + e) = 7 (rigid-body limit); the file's "Psi1 >= 5" is reported, not gated, below 7.
+    // The measured impulse-weighted overlap matches the Hertz closed form (1 %: dt = t_c / 200 quadrature).
+    EXPECT_NEAR(a.eps / eps, 1.0, 0.01) << psi1;
+    // C&O CO-5 gross sliding: Psi2 = Psi1 - 7 + 5 eps, Om = -5 (1 - eps), +-0.03 absolute. Sliding throughout
+    // the contact needs Psi1 >= 3.5 (1 + e) = 7 (rigid-body limit); the file's "Psi1 >= 5" is reported, not
+    // gated, below 7.
     if (psi1 < 7.0) continue;
-    EXPECT_NEAR(a.psi2, psi1 - 7, 0.03) << psi1;
-    EXPECT_NEAR(a.om, -5.0, 0.03) << psi1;
+    EXPECT_NEAR(a.psi2, psi1 - 7 + 5 * eps, 0.03) << psi1;
+    EXPECT_NEAR(a.om, -5.0 * (1 - eps), 0.03) << psi1;
   }
   for (int k = 0; k < 4; ++k) {
     const double psi1 = k + 1.0;
@@ -485,6 +513,7 @@ namespace {
 
 struct Co6 {
   double beta_t, vt, w, tan_recoil;
+  double impulse = 0, overlap_moment = 0;  // J = sum F_n dt, M = sum delta F_n dt (see ImpactResult)
 };
 
 Co6 co6_run(const Mat& m, double w0, const Options& opt, bool tangential_damping = false) {
@@ -495,7 +524,7 @@ Co6 co6_run(const Mat& m, double w0, const Options& opt, bool tangential_damping
   EXPECT_TRUE(res.separated);
   const auto& s = res.after[0];
   const double vct = s.v[0] + r * s.omega[2];
-  return {-vct / (r * w0), s.v[0], s.omega[2], vct / s.v[1]};
+  return {-vct / (r * w0), s.v[0], s.omega[2], vct / s.v[1], res.impulse, res.overlap_moment};
 }
 
 // gate_from_theta: the closed forms are gated from this incidence on (printed for all).
@@ -514,7 +543,9 @@ void check_co6(const Mat& m, const Options& opt, bool tangential_damping, double
     EXPECT_NEAR(o.beta_t, chi - 1, 0.005) << theta;
     EXPECT_NEAR(o.vt / -0.12, 1.0, 0.01) << theta;
     EXPECT_NEAR(o.w / (w0 - 3.0), 1.0, 0.01) << theta;
-    EXPECT_NEAR(o.tan_recoil / ((std::tan(theta * kDeg) - 2.1) / 0.5), 1.0, 0.01) << theta;
+    // tan(recoil) is near 0 at the sliding threshold (0.089 at 65 deg): 1 % or 0.005 absolute, as beta_t.
+    const double recoil_ref = (std::tan(theta * kDeg) - 2.1) / 0.5;
+    EXPECT_NEAR(o.tan_recoil, recoil_ref, std::max(0.01 * std::abs(recoil_ref), 0.005)) << theta;
   }
 }
 
@@ -526,16 +557,19 @@ Options net_limit() {
 
 }  // namespace
 
-// The rigid-body closed forms assume the full Coulomb impulse mu m (1+e) V_n: limit_force net and no tangential
-// dashpot (with e = 0.5 the dashpot costs 12-20 % of the tangential impulse, see
-// DISABLED_ChungOoi6.GrossSlidingDefaultLaw and the report). Even then the incremental Mindlin spring starts
-// below the cap while the damped normal force rises steeply, so near chi = 1 (theta 65, 70 deg) beta_t is
-// off by 0.014 / 0.008 and at 75 deg tan(recoil) by 1.07 %: gated from theta = 80 deg (chi <= 0.37), printed for all.
+// The rigid-body closed forms assume the full Coulomb impulse mu m (1+e) V_n: a cap mu F_n with F_n the whole
+// (non-cohesive) normal force, limit_force repulsive (default) or net. Gross sliding throughout the contact
+// needs R w0 >= (1 + 1/k) mu (1 + e) V_n = 3.5 x 0.4 x 1.5 x 0.2 = 0.42 m/s, i.e. chi = 4.2 / w0 <= 1,
+// tan(theta) >= 2.1, theta >= 64.5 deg: gated from 65 deg (chi = 0.985).
+// Without the tangential dashpot the incremental spring drops below the cap while k_t shrinks on unloading
+// (V_t' 1.5 % short at theta = 65 deg): those runs stay gated from 80 deg (chi <= 0.37) as before.
 TEST(ChungOoi6, GrossSlidingAluminiumAlloy) { check_co6(kAlAlloy, net_limit(), false, 80.0); }
 TEST(ChungOoi6, GrossSlidingNylon) { check_co6(kNylon, net_limit(), false, 80.0); }
-// Law finding (not gated by default): the default law (tangential_damping true, limit hertz) and net+dashpot.
-TEST(ChungOoi6, DISABLED_GrossSlidingDefaultLaw) {
+// The default law (tangential dashpot on, limit repulsive) and net + dashpot: on slip the force is the cap,
+// so the dashpot no longer costs tangential impulse.
+TEST(ChungOoi6, GrossSlidingDefaultLaw) {
   check_co6(kAlAlloy, Options{}, true, 65.0);
+  check_co6(kNylon, Options{}, true, 65.0);
   check_co6(kAlAlloy, net_limit(), true, 65.0);
 }
 
@@ -544,7 +578,7 @@ TEST(ChungOoi6, StickRegionReport) {
   const double chis[] = {1.19, 1.45, 2.09, 2.99, 4.52, 7.82, 24.0};
   const double al[] = {0.097, 0.119, 0.058, -0.050, -0.140, -0.208, -0.342};
   const double ny[] = {0.093, 0.119, 0.095, 0.007, -0.120, -0.118, -0.116};
-  for (const char* lf : {"hertz", "net"}) {
+  for (const char* lf : {"repulsive", "hertz"}) {
     Options opt;
     opt.limit_force = lf;
     for (int k = 0; k < 7; ++k) {
@@ -660,15 +694,25 @@ void check_co7b(const Mat& m, const Options& opt, bool td, double gate_w, bool g
 
 TEST(ChungOoi7, CounterRotatingIdentityAluminiumAlloy) { check_co7a(kAlAlloy); }
 TEST(ChungOoi7, CounterRotatingIdentityCopper) { check_co7a(kCopper); }
-// As CO-6: the closed form needs limit_force net and no tangential dashpot; with the incremental spring the
-// 0.5 % tolerance is met only deep in sliding (w = 22.86 rad/s: 0.18 %; w = 10: 0.53 %, w = 6: 0.97 %).
-TEST(ChungOoi7, CoRotatingSlidingAluminiumAlloy) { check_co7b(kAlAlloy, net_limit(), false, 20.0, false); }
-TEST(ChungOoi7, CoRotatingSlidingCopper) { check_co7b(kCopper, net_limit(), false, 20.0, false); }
-// Law findings, not gated by default: the default law misses the sliding closed form by 6 %, and angular
-// momentum about the pair centre changes by 4e-5 .. 4e-4 relative (lever arm R_i instead of the distance to
-// the contact point R_i - delta/2; see the report).
-TEST(ChungOoi7, DISABLED_CoRotatingSlidingDefaultLaw) { check_co7b(kAlAlloy, Options{}, true, 4.2, false); }
-TEST(ChungOoi7, DISABLED_AngularMomentumAboutPairCentre) { check_co7b(kAlAlloy, Options{}, true, 1e9, true); }
+// Gross sliding throughout the contact: the slip 2 R w must exceed its change under the Coulomb impulse,
+// 2 x 0.12 (linear) + 2 x 0.1 x 3 (spin) = 0.84 m/s, i.e. w >= 4.2 rad/s: gated from w = 4.2. The lever arms
+// R - delta/2 change w' by 3 <delta>_F / (2 R) ~ 1e-4 rad/s, far inside the 0.5 % band.
+// Without the tangential dashpot (net, td = 0) the spring start-up/unloading deficit keeps 0.5 % only from w = 20.
+TEST(ChungOoi7, CoRotatingSlidingAluminiumAlloy) { check_co7b(kAlAlloy, net_limit(), false, 20.0, true); }
+TEST(ChungOoi7, CoRotatingSlidingCopper) { check_co7b(kCopper, net_limit(), false, 20.0, true); }
+TEST(ChungOoi7, CoRotatingSlidingDefaultLaw) {
+  check_co7b(kAlAlloy, Options{}, true, 4.2, true);
+  check_co7b(kCopper, Options{}, true, 4.2, true);
+}
+// Angular momentum about the pair centre (and linear momentum) through the impact, every spin incl. the stick
+// regime w = 1: the lever arms R_i - delta/2, R_j - delta/2 add up to the centre distance, so the contact's
+// torques balance the moment of its forces (was 4e-5 .. 4e-4 with arms R_i).
+TEST(ChungOoi7, AngularMomentumAboutPairCentre) {
+  check_co7b(kAlAlloy, Options{}, true, 1e9, true);
+  Options hertz;
+  hertz.limit_force = "hertz";
+  check_co7b(kCopper, hertz, true, 1e9, true);
+}
 
 // ---------------------------------------------------------------------------------------------
 // CO-8: small spinning sphere (R1 = 0.1) onto a large free sphere (R2 = 0.5, rho2 = 1000 rho1).
@@ -699,35 +743,56 @@ Co6 co8_run(const Mat& m, double w0, const Options& opt, bool tangential_damping
   sim.particles().omega[local_index(sim, 0)] = Vec3(0, 0, w0);
   const auto res = run_impact(
       sim, [r1, r2](Simulation& s) { return r1 + r2 - (s.particles().x[0] - s.particles().x[1]).norm(); },
-      [](Simulation& s) { return std::abs(s.particles().force[0][1]); }, 0, 1000000);
+      [](Simulation& s) {  // the normal component (the normal tilts as the small sphere slides)
+        const auto& p = s.particles();
+        return p.force[0].dot((p.x[0] - p.x[1]).normalized());
+      },
+      0, 1000000);
   EXPECT_TRUE(res.separated);
   const auto& s1 = res.after[0];
   const auto& s2 = res.after[1];
   // Contact-point tangential velocity of 1 relative to 2 (contact at -R1 y from 1, +R2 y from 2).
   const double vct = (s1.v[0] + r1 * s1.omega[2]) - (s2.v[0] - r2 * s2.omega[2]);
-  return {-vct / (r1 * w0), s1.v[0], s1.omega[2], vct / (s1.v[1] - s2.v[1])};
+  return {-vct / (r1 * w0), s1.v[0], s1.omega[2], vct / (s1.v[1] - s2.v[1]), res.impulse, res.overlap_moment};
 }
 
 
-void check_co8(const Mat& m, bool gate) {
+// C&O CO-8 expects the rigid-body result of CO-6. The lever arm of the friction force is the distance to the
+// contact point: R - delta on the rigid plane (CO-6), R1 - delta/2 on the large sphere of the same material
+// (CO-8, the overlap shared equally). In gross sliding (F_t = mu F_n every step) the spin change is then
+// exactly mu (R J - c M) / I (J = sum F_n dt, M = sum delta F_n dt, c = 1 resp. 1/2), so CO-8 and CO-6 differ
+// in w' by mu (M_6 - M_8 / 2) / I (aluminium: delta_max = 49 um vs 67 um on R = 0.1 m), which is what failed
+// the old 1e-4 gate on the raw w'. Gated: (1) each run obeys the lever-arm identity to 1e-9 of w0; (2) with
+// the arm term removed (w' - mu c M / I, the rigid-arm spin) and for the arm-free V_t' and J, CO-8 equals
+// CO-6 within 1e-4 (beta_t of the rigid-arm spin absolute).
+void check_co8(const Mat& m, const Options& opt, bool td, bool gate) {
+  const double r = 0.1, mu = 0.4, inertia = 0.4 * sphere_mass(m, r) * r * r;
   for (double theta : {65.0, 75.0, 85.0}) {
     const double w0 = 0.2 * std::tan(theta * kDeg) / 0.1;
-    const auto a = co6_run(m, w0, net_limit(), false);
-    const auto b = co8_run(m, w0, net_limit(), false);
-    std::printf("[CO-8 %s] w0 %.3f: beta_t %.6f (CO-6 %.6f)  V_t' %.7f (CO-6 %.7f)  w' %.6f (CO-6 %.6f)\n", m.name, w0, b.beta_t,
-                a.beta_t, b.vt, a.vt, b.w, a.w);
+    const auto a = co6_run(m, w0, opt, td);
+    const auto b = co8_run(m, w0, opt, td);
+    const double wa = a.w - mu * a.overlap_moment / inertia, wb = b.w - 0.5 * mu * b.overlap_moment / inertia;  // rigid arm
+    const double ba = -(a.vt + r * wa) / (r * w0), bb = -(b.vt + r * wb) / (r * w0);
+    std::printf("[CO-8 %s limit %s td=%d] w0 %.3f: beta_t %.6f (CO-6 %.6f)  V_t' %.7f (CO-6 %.7f)  w' %.6f (CO-6 %.6f, rel diff "
+                "%.2e, lever-arm prediction %.2e)  rigid-arm w' %.6f (CO-6 %.6f, rel diff %.2e)  J %.6e (CO-6 %.6e)\n",
+                m.name, opt.limit_force.c_str(), td, w0, b.beta_t, a.beta_t, b.vt, a.vt, b.w, a.w, b.w / a.w - 1,
+                mu * (a.overlap_moment - 0.5 * b.overlap_moment) / inertia / a.w, wb, wa, wb / wa - 1, b.impulse, a.impulse);
     if (!gate) continue;
-    // C&O CO-8: gross sliding identical to CO-6 within 1e-4 (relative; beta_t absolute as it passes through 0).
-    EXPECT_NEAR(b.beta_t, a.beta_t, 1e-4) << theta;
+    EXPECT_NEAR(a.w, w0 - mu * (r * a.impulse - a.overlap_moment) / inertia, 1e-9 * w0) << theta;
+    EXPECT_NEAR(b.w, w0 - mu * (r * b.impulse - 0.5 * b.overlap_moment) / inertia, 1e-9 * w0) << theta;
+    EXPECT_NEAR(bb, ba, 1e-4) << theta;
     EXPECT_NEAR(b.vt / a.vt, 1.0, 1e-4) << theta;
-    EXPECT_NEAR(b.w / a.w, 1.0, 1e-4) << theta;
+    EXPECT_NEAR(wb / wa, 1.0, 1e-4) << theta;
+    EXPECT_NEAR(b.impulse / a.impulse, 1.0, 1e-4) << theta;
   }
 }
 
 }  // namespace
 
-// Same law settings as the gated CO-6 (limit net, no tangential dashpot).
-TEST(ChungOoi8, GrossSlidingEqualsCo6AluminiumAlloy) { check_co8(kAlAlloy, true); }
-// Nylon differs from its CO-6 run by up to 3e-3 (the incremental-spring start-up deficit depends on the
-// contact's E* and R*, which differ between the rigid plane and the large nylon sphere): reported only.
-TEST(ChungOoi8, GrossSlidingNylonReport) { check_co8(kNylon, false); }
+TEST(ChungOoi8, GrossSlidingEqualsCo6AluminiumAlloy) {
+  check_co8(kAlAlloy, Options{}, true, true);  // default law
+  check_co8(kAlAlloy, net_limit(), false, false);  // no dashpot: not sliding at every step, reported only
+}
+// Nylon (E = 2.5 GPa) overlaps 4x deeper than the Al alloy, so the rigid-arm correction's own O(delta/R)^2
+// remainder reaches 1.2e-4 of w': reported, not gated (the Al alloy run gates the same relations).
+TEST(ChungOoi8, GrossSlidingEqualsCo6NylonReport) { check_co8(kNylon, Options{}, true, false); }

@@ -307,7 +307,7 @@ TEST(ConfigErrors, UnknownMaterialNames) {
 
 TEST(ConfigErrors, UnknownEnumValuesListTheAllowedOnes) {
   expect_error(edit(kCase, "limit_force: net", "limit_force: coulomb"), "contact.limit_force",
-               {"unknown value 'coulomb'", "allowed: hertz, net, hertz_pulloff"});
+               {"unknown value 'coulomb'", "allowed: repulsive, hertz, net, hertz_pulloff"});
   expect_error(kCase, "contact.tension", {"allowed: clipped, allowed"}, {{"contact.tension", "none"}});
   expect_error(kCase, "walls.2.type", {"unknown value 'sphere'", "plane, box, polyline, polygon, stl"}, {{"walls.2.type", "sphere"}});
   expect_error(kCase, "particles.0.type", {"list, lattice, random_fill, lammps_data"}, {{"particles.0.type", "grid"}});

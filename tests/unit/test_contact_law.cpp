@@ -45,13 +45,15 @@ PairLaw make_law(double e, Tension tension, double mu = 0.0, double mu_r = 0.0, 
   return PairLaw::make(a, b, in, opt);
 }
 
-// Geometry of two spheres (rj > 0) or a sphere on a wall (rj == 0), at rest.
+// Geometry of two spheres (rj > 0) or a sphere on a wall (rj == 0), at rest. The lever arms are the
+// engine's (src/engine/simulation.cpp): centre to the contact point, R_i - delta/2 and R_j - delta/2 for a
+// pair (they add up to the centre distance), R_i - delta at a wall (the contact point is on the wall surface).
 PairGeometry pair_geometry(const Vec3& n, double overlap, double ri, double rj, double rho_i, double rho_j) {
   PairGeometry g;
   g.normal = n.normalized();
   g.overlap = overlap;
-  g.radius_i = ri;
-  g.radius_j = rj;
+  g.radius_i = rj > 0.0 ? ri - 0.5 * overlap : ri - overlap;
+  g.radius_j = rj > 0.0 ? rj - 0.5 * overlap : 0.0;
   const double mi = sphere_mass(ri, rho_i);
   const double ii = 1.4 * mi * ri * ri;  // about the contact point: 2/5 m R^2 + m R^2
   if (rj > 0.0) {
@@ -459,8 +461,9 @@ TEST(ContactLawImpact, HertzElasticImpactChungOoiCO1) {
 // Constant overlap, constant tangential sliding velocity. Before slip:
 //   F_t = -k_t (k v_t dt) - gamma_t v_t,  k_t = 8 G_eq sqrt(R_eq delta), gamma_t = sqrt(2/3) alpha sqrt(m k_t)
 // (1e-10 relative: the spring is a running sum of k increments). After slip: |F_t| = mu K delta^1.5
-// exactly (1e-12), F_t antiparallel to v_t (1e-12), and the stored spring satisfies k_t|xi| + gamma_t|v_t| = cap
-// (1e-12) and stays constant. The normal force stays the Hertz force (1e-12).
+// exactly (1e-12), F_t antiparallel to v_t (1e-12), and the spring alone carries the cap, k_t|xi| = cap
+// (1e-12; the old LAMMPS-style rule stored k_t|xi| + gamma_t|v_t| = cap), and stays constant. The normal force
+// stays the Hertz force (1e-12).
 TEST(ContactLawTangential, LinearSpringThenCoulombCap) {
   const double mu = 0.5, delta = 1e-6, dt = 1e-7;
   const PairLaw law = make_law(0.5, Tension::clipped, mu);
@@ -488,7 +491,8 @@ TEST(ContactLawTangential, LinearSpringThenCoulombCap) {
       ++capped_steps;
       EXPECT_NEAR(ft.norm(), cap, 1e-12 * cap) << "step " << k;
       EXPECT_NEAR((ft + cap * vt.normalized()).norm(), 0.0, 1e-12 * cap);
-      EXPECT_NEAR(kt * h.tangential.norm() + gamma_t * vt.norm(), cap, 1e-12 * cap);
+      EXPECT_NEAR(kt * h.tangential.norm(), cap, 1e-12 * cap);
+      EXPECT_NEAR((kt * h.tangential + ft).norm(), 0.0, 1e-12 * cap);  // xi = -F_t / k_t
       EXPECT_NEAR(h.tangential.dot(n), 0.0, 1e-12 * h.tangential.norm());
     }
   }
@@ -523,9 +527,10 @@ TEST(ContactLawTangential, SpringRotatedIntoNewTangentPlane) {
   }
 }
 
-// Contact-point velocity from spin, v_c = v_ij - (R_i w_i + R_j w_j) x n (Chung & Ooi CO-7 sign check):
-// counter-rotating spheres (contact points move together) give no tangential force (exactly 0);
-// co-rotating ones give the damping force of v_t = -2 R w x n (1e-12).
+// Contact-point velocity from spin, v_c = v_ij - (r_i w_i + r_j w_j) x n with the lever arms r = R - delta/2
+// (Chung & Ooi CO-7 sign check): counter-rotating equal spheres (contact points move together) give no
+// tangential force (exactly 0); co-rotating ones give the damping force of v_t = -(r_i + r_j) w x n, i.e. of
+// the slip 2 (R - delta/2) w (1e-12).
 TEST(ContactLawTangential, ContactPointVelocityFromSpin) {
   const PairLaw law = make_law(0.5, Tension::clipped, 0.4);
   const Vec3 n = Vec3::UnitX();
@@ -539,7 +544,8 @@ TEST(ContactLawTangential, ContactPointVelocityFromSpin) {
   EXPECT_EQ(f.force_i.z(), 0.0);
   g.omega_j = w * Vec3::UnitY();
   f = evaluate(law, g, h, 0.0);
-  const Vec3 vt = -(2.0 * r * w * Vec3::UnitY()).cross(n);  // = +2 R w z
+  ASSERT_DOUBLE_EQ(g.radius_i + g.radius_j, 2.0 * r - 1e-6);  // the centre distance
+  const Vec3 vt = -((g.radius_i + g.radius_j) * w * Vec3::UnitY()).cross(n);  // = +(2 R - delta) w z
   const double kt = 8.0 * law.g_eq * std::sqrt(g.r_eq * g.overlap);
   const Vec3 expected = -law.damping_tangential * std::sqrt(g.m_eq * kt) * vt;
   EXPECT_NEAR((f.force_i - f.force_i.dot(n) * n - expected).norm(), 0.0, 1e-12 * expected.norm());
@@ -554,7 +560,9 @@ TEST(ContactLawTangential, ContactPointVelocityFromSpin) {
 // and L = m g cos(30) the normal load. Size of the effect: P = 2.356e-3 N = 27.3 particle weights
 // (m g = 8.64e-5 N; 16.4 weights for the 3-D W = 0.3), so with L = 0.866 m g the caps are in the ratio
 //   hertz : net : hertz_pulloff = (P + L) : L : (2P + L) = 32.5 : 1 : 64.0
-// i.e. rule `net` lets a resting cohesive contact slide ~30x more easily than `hertz`.
+// i.e. rule `net` lets a resting cohesive contact slide ~30x more easily than `hertz`. The default
+// `repulsive` (Hertz + dashpot >= 0, no cohesion) equals `hertz` at rest (v_n = 0): P + L. Its dashpot
+// part is checked by ContactLawLimitForce.RepulsiveRuleIsClippedViscoElasticWithoutCohesion.
 // Caps read by driving the spring (tangential / rolling) to slip: 1e-10 relative.
 TEST(ContactLawLimitForce, CoulombAndRollingCapsPerRule) {
   const double radius = 1e-3, rho = 2100, w = 0.5, mu = 0.5, mu_r = 0.3, g_acc = 9.82;
@@ -567,9 +575,9 @@ TEST(ContactLawLimitForce, CoulombAndRollingCapsPerRule) {
   ASSERT_NEAR(n.dot(downslope), 0.0, 1e-15);
   std::printf("[ limit  ] pull-off = %.4e N = %.2f particle weights; L = %.4e N\n", pulloff, pulloff / (m * g_acc),
               load);
-  double caps[3] = {0, 0, 0};
+  double caps[4] = {0, 0, 0, 0};
   int idx = 0;
-  for (LimitForce rule : {LimitForce::hertz, LimitForce::net, LimitForce::hertz_pulloff}) {
+  for (LimitForce rule : {LimitForce::hertz, LimitForce::net, LimitForce::hertz_pulloff, LimitForce::repulsive}) {
     for (Tension t : {Tension::clipped, Tension::allowed}) {
       const PairLaw law = make_law(0.01, t, mu, mu_r, w, rule, true, sand(), steel());
       const double k = 4.0 / 3.0 * law.e_eq * std::sqrt(radius);
@@ -581,9 +589,9 @@ TEST(ContactLawLimitForce, CoulombAndRollingCapsPerRule) {
         const ContactForce f0 = evaluate(law, g, h0, 1e-6);
         EXPECT_NEAR(f0.force_i.dot(n), load, 1e-12 * pulloff);
       }
-      const double expected_limit = rule == LimitForce::hertz ? pulloff + load
-                                    : rule == LimitForce::net ? load
-                                                              : 2.0 * pulloff + load;
+      const double expected_limit = rule == LimitForce::hertz || rule == LimitForce::repulsive ? pulloff + load
+                                    : rule == LimitForce::net                                   ? load
+                                                                                                : 2.0 * pulloff + load;
       // Tangential: slide down-slope slowly until the force saturates.
       // (1 um/s, dt = 10 us: the dashpot force 4e-6 N stays below even the `net` cap 3.7e-5 N.)
       g.v_rel = 1e-6 * downslope;
@@ -593,10 +601,11 @@ TEST(ContactLawLimitForce, CoulombAndRollingCapsPerRule) {
       const Vec3 ft = f.force_i - f.force_i.dot(n) * n;
       EXPECT_NEAR(ft.norm(), mu * expected_limit, 1e-10 * mu * expected_limit) << "rule " << idx;
       EXPECT_LT(ft.dot(downslope), 0.0);  // friction acts up-slope
-      // Rolling without slip: v_rel = R w x n cancels the contact-point velocity; w = 1e-3 rad/s keeps
+      // Rolling without slip: v_rel = r_i w x n (r_i = R - delta, the lever arm to the wall surface) cancels
+      // the contact-point velocity; w = 1e-3 rad/s keeps
       // the rolling dashpot (~1e-9 N m) below the `net` cap (2.2e-8 N m).
       g.omega_i = 1e-3 * n.cross(downslope);
-      g.v_rel = radius * g.omega_i.cross(n);
+      g.v_rel = g.radius_i * g.omega_i.cross(n);
       ContactHistory hr;
       ContactForce fr;
       for (int s = 0; s < 20000; ++s) fr = evaluate(law, g, hr, 1e-5);
@@ -609,10 +618,46 @@ TEST(ContactLawLimitForce, CoulombAndRollingCapsPerRule) {
     }
     ++idx;
   }
-  std::printf("[ limit  ] Coulomb caps: hertz=%.4e net=%.4e hertz_pulloff=%.4e N; ratio %.2f : 1 : %.2f\n", caps[0],
-              caps[1], caps[2], caps[0] / caps[1], caps[2] / caps[1]);
+  std::printf("[ limit  ] Coulomb caps: hertz=%.4e net=%.4e hertz_pulloff=%.4e repulsive=%.4e N; ratio %.2f : 1 : %.2f : %.2f\n",
+              caps[0], caps[1], caps[2], caps[3], caps[0] / caps[1], caps[2] / caps[1], caps[3] / caps[1]);
   EXPECT_NEAR(caps[0] / caps[1], (pulloff + load) / load, 1e-9 * caps[0] / caps[1]);
   EXPECT_NEAR(caps[2] / caps[1], (2 * pulloff + load) / load, 1e-9 * caps[2] / caps[1]);
+  EXPECT_NEAR(caps[3] / caps[1], (pulloff + load) / load, 1e-9 * caps[3] / caps[1]);
+}
+
+// The default `repulsive` rule: cap = mu max(K delta^1.5 - gamma_n v_n, 0) for both tension rules (the
+// visco-elastic force clipped at 0, the pull-off excluded; LIGGGHTS). Approaching contacts (v_n < 0) raise
+// the cap by the dashpot, separating ones lower it, to exactly 0 once the dashpot exceeds the Hertz force
+// (also for Tension::allowed, whose normal force then turns attractive); with and without cohesion the same.
+// First step with a spring preloaded beyond the cap: 1e-12 relative (1e-12 of the Hertz force at cap 0).
+TEST(ContactLawLimitForce, RepulsiveRuleIsClippedViscoElasticWithoutCohesion) {
+  const double mu = 0.5, delta = 1e-7;
+  int zero_caps = 0, raised_caps = 0;
+  for (Tension t : {Tension::clipped, Tension::allowed}) {
+    for (double w : {0.0, 0.5}) {
+      for (double vn : {-1.0, -0.1, 0.0, 0.1, 0.5, 2.0}) {  // > 0: separating
+        const PairLaw law = make_law(0.3, t, mu, 0.0, w, LimitForce::repulsive);
+        PairGeometry g = pair_geometry(Vec3::UnitZ(), delta, 1e-3, 1e-3, 2100, 2100);
+        g.v_rel = vn * Vec3::UnitZ();
+        ContactHistory h;
+        h.tangential = Vec3(1e-5, 0, 0);  // far beyond the cap
+        const ContactForce f = evaluate(law, g, h, 0.0);
+        const double k = 4.0 / 3.0 * law.e_eq * std::sqrt(g.r_eq);
+        const double hz = k * std::pow(delta, 1.5);
+        const double visco = hz - law.damping_normal * std::sqrt(g.m_eq * k) * std::pow(delta, 0.25) * vn;
+        const double cap = mu * std::max(visco, 0.0);
+        EXPECT_NEAR(std::hypot(f.force_i.x(), f.force_i.y()), cap, 1e-12 * std::max(cap, hz))
+            << "vn=" << vn << " W=" << w;
+        // The normal force still carries the cohesion and the tension rule.
+        const double fn = (t == Tension::clipped ? std::max(visco, 0.0) : visco) - 1.5 * kPi * 1e-3 * w;
+        EXPECT_NEAR(f.force_i.z(), fn, 1e-12 * std::max({std::abs(fn), hz, 1.5 * kPi * 1e-3 * w}));
+        zero_caps += cap == 0.0 ? 1 : 0;
+        raised_caps += cap > mu * hz * (1 + 1e-3) ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GT(zero_caps, 0);    // the clip at 0 was exercised
+  EXPECT_GT(raised_caps, 0);  // and the dashpot's raise on approach
 }
 
 // The `net` rule uses |visco - pull-off| including the dashpot: on a separating contact with clipped
@@ -639,11 +684,12 @@ TEST(ContactLawLimitForce, NetRuleIncludesDashpotAndTension) {
 // 7. Rolling resistance.
 // =============================================================================================
 
-// Unequal spheres (R_i = 1 mm, R_j = 1.5 mm) rolling without slip: w_i = w a, w_j = -(R_i/R_j) w a, a _|_ n,
-// so the contact points do not slide and only the rolling part acts. First step: the elastic
+// Unequal spheres (R_i = 1 mm, R_j = 1.5 mm) rolling without slip: w_i = w a, w_j = -(r_i/r_j) w a, a _|_ n,
+// with r = R - delta/2 the lever arms, so the contact points do not slide and only the rolling part acts. First step: the elastic
 // spring-dashpot M = -k_r w dt - eta w, k_r = 2.25 mu_r^2 R_eq^2 (2 E_eq a), eta = 2 zeta sqrt(I_eq k_r)
 // (1e-12). Held for many steps: M = -mu_r R_eq F_limit w/|w| exactly (1e-12 in magnitude and direction),
-// torque_j = -torque_i (exact), and the stored angle satisfies k_r |theta| + eta |w| = cap (1e-12).
+// torque_j = -torque_i (exact), and the spring alone carries the cap: k_r |theta| = cap, theta = -M / k_r
+// (1e-12; the old rule stored k_r |theta| + eta |w| = cap).
 TEST(ContactLawRolling, SaturatesAtConstantTorqueOpposingSpin) {
   const double mu_r = 0.3, delta = 1e-6, dt = 1e-6, w = 10.0, ri = 1e-3, rj = 1.5e-3;
   const PairLaw law = make_law(0.01, Tension::clipped, 0.5, mu_r);
@@ -651,7 +697,7 @@ TEST(ContactLawRolling, SaturatesAtConstantTorqueOpposingSpin) {
   const Vec3 a = some_tangent(n);
   PairGeometry g = pair_geometry(n, delta, ri, rj, 2100, 2100);
   g.omega_i = w * a;
-  g.omega_j = -(ri / rj) * w * a;
+  g.omega_j = -(g.radius_i / g.radius_j) * w * a;
   const Vec3 w_rel = g.omega_i - g.omega_j;
   const double contact_a = std::sqrt(g.r_eq * delta);
   const double kr = 2.25 * mu_r * mu_r * g.r_eq * g.r_eq * 2.0 * law.e_eq * contact_a;
@@ -662,7 +708,7 @@ TEST(ContactLawRolling, SaturatesAtConstantTorqueOpposingSpin) {
   const Vec3 first = -kr * dt * w_rel - eta * w_rel;
   ASSERT_LT(first.norm(), cap);
   EXPECT_NEAR((f.torque_i - first).norm(), 0.0, 1e-12 * first.norm());
-  // No sliding: no tangential force, up to the roundoff of R_i w - R_j (R_i/R_j) w (1e-12 of the Hertz force).
+  // No sliding: no tangential force, up to the roundoff of r_i w - r_j (r_i/r_j) w (1e-12 of the Hertz force).
   EXPECT_NEAR(f.force_i.dot(a), 0.0, 1e-12 * hertz_force(law.e_eq, g.r_eq, delta));
   for (int s = 0; s < 5000; ++s) f = evaluate(law, g, h, dt);
   std::printf("[ rolling] cap=%.6e N m, |M|=%.6e, first-step M=%.3e, k_r=%.4e N m/rad\n", cap, f.torque_i.norm(),
@@ -670,7 +716,8 @@ TEST(ContactLawRolling, SaturatesAtConstantTorqueOpposingSpin) {
   EXPECT_NEAR(f.torque_i.norm(), cap, 1e-12 * cap);
   EXPECT_NEAR((f.torque_i + cap * w_rel.normalized()).norm(), 0.0, 1e-12 * cap);
   EXPECT_NEAR((f.torque_i + f.torque_j).norm(), 0.0, 1e-12 * cap);  // rolling parts cancel
-  EXPECT_NEAR(kr * h.rolling.norm() + eta * w_rel.norm(), cap, 1e-12 * cap);
+  EXPECT_NEAR(kr * h.rolling.norm(), cap, 1e-12 * cap);
+  EXPECT_NEAR((kr * h.rolling + f.torque_i).norm(), 0.0, 1e-12 * cap);
 }
 
 // Twisting (relative spin along n) gives no rolling torque (1e-12 of the rolling cap: the roundoff of
@@ -698,8 +745,9 @@ TEST(ContactLawRolling, TwistingGivesNoRollingTorque) {
   EXPECT_NEAR(f.torque_i.dot(n), 0.0, 1e-12 * cap);
 }
 
-// Sliding plus rolling: the tangential torques are -R_i n x F_t and -R_j n x F_t, the rolling torques
-// +M and -M, so torque_i + torque_j = -(R_i + R_j) n x F_t. 1e-12 relative to R |F_t| + |M|.
+// Sliding plus rolling: the tangential torques are -r_i n x F_t and -r_j n x F_t (r = R - delta/2, the lever
+// arms), the rolling torques +M and -M, so torque_i + torque_j = -(r_i + r_j) n x F_t. 1e-12 relative to
+// R |F_t| + |M|.
 TEST(ContactLawRolling, TangentialAndRollingTorqueSplit) {
   const double ri = 1e-3, rj = 2e-3;
   const PairLaw law = make_law(0.3, Tension::clipped, 0.5, 0.3, 0.5);
@@ -713,35 +761,40 @@ TEST(ContactLawRolling, TangentialAndRollingTorqueSplit) {
   ContactForce f;
   for (int s = 0; s < 3000; ++s) f = evaluate(law, g, h, 1e-6);
   const Vec3 ft = f.force_i - f.force_i.dot(n) * n;
-  const Vec3 m_roll_i = f.torque_i + ri * n.cross(ft);
-  const Vec3 m_roll_j = f.torque_j + rj * n.cross(ft);
+  const Vec3 m_roll_i = f.torque_i + g.radius_i * n.cross(ft);
+  const Vec3 m_roll_j = f.torque_j + g.radius_j * n.cross(ft);
   const double cap = 0.3 * g.r_eq * hertz_force(law.e_eq, g.r_eq, 2e-6);
   const double scale = rj * ft.norm() + cap;
   EXPECT_GT(ft.norm(), 0.0);
   EXPECT_NEAR(m_roll_i.norm(), cap, 1e-12 * scale);  // saturated rolling torque
   EXPECT_NEAR((m_roll_i + m_roll_j).norm(), 0.0, 1e-12 * scale);
   EXPECT_NEAR((m_roll_i + cap * a).norm(), 0.0, 1e-12 * scale);
-  EXPECT_NEAR((f.torque_i + f.torque_j + (ri + rj) * n.cross(ft)).norm(), 0.0, 1e-12 * scale);
+  EXPECT_NEAR((f.torque_i + f.torque_j + (g.radius_i + g.radius_j) * n.cross(ft)).norm(), 0.0, 1e-12 * scale);
 }
 
 // =============================================================================================
 // 8. Action-reaction of torques, random geometries.
 // =============================================================================================
 
-// The force on j is -force_i by construction. With lever arms R_i, R_j the exact identity of the law is
-//   torque_i + torque_j = -(R_i + R_j) n x F_t,   F_t = force_i - (force_i.n) n,
-// (the rolling torques cancel), i.e. the rate of total angular momentum about any point,
-// (x_i - x_j) x F_i + torque_i + torque_j = -delta n x F_t, vanishes only to O(delta/R) because the lever
-// arms are the radii, not the branch vectors to the mid-overlap point. Also: torques have no component
-// along n (no twisting torque), F_t _|_ n, |F_t| <= mu F_limit, |M| <= mu_r R_eq F_limit.
-// 1e-12 relative to R |F| + |M|. 500 random cases (particle-particle and particle-wall, all rules).
+// The force on j is -force_i by construction. With the lever arms r_i, r_j of the geometry the identity of
+// the law is
+//   torque_i + torque_j = -(r_i + r_j) n x F_t,   F_t = force_i - (force_i.n) n,
+// (the rolling torques cancel). With the engine's arms (r_i + r_j = R_i + R_j - delta = |x_i - x_j|, the
+// branch vectors to the mid-overlap point) the rate of total angular momentum about any point,
+//   (x_i - x_j) x F_i + torque_i + torque_j = (r_i + r_j) n x F_i + torque_i + torque_j,
+// vanishes to round-off (with arms R_i, R_j it was -delta n x F_t, O(delta/R)). At a wall (r_i = R - delta,
+// the contact point on the wall surface) the moment of the contact force about the contact point,
+// r_i n x F_i + torque_i, is the rolling torque alone. Also: torques have no component along n (no twisting
+// torque), F_t _|_ n, |F_t| <= mu F_limit, |M| <= mu_r R_eq F_limit with F_limit per rule (repulsive:
+// max(Hertz + dashpot, 0)). 1e-12 relative to R |F| + |M|. 500 random cases (particle-particle and
+// particle-wall, all four rules).
 TEST(ContactLawActionReaction, RandomGeometriesTorqueBalance) {
   std::mt19937_64 rng(20240611);
   std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
-  const LimitForce rules[3] = {LimitForce::hertz, LimitForce::net, LimitForce::hertz_pulloff};
+  const LimitForce rules[4] = {LimitForce::repulsive, LimitForce::hertz, LimitForce::net, LimitForce::hertz_pulloff};
   for (int c = 0; c < 500; ++c) {
     const Tension t = c % 2 ? Tension::allowed : Tension::clipped;
-    const LimitForce rule = rules[c % 3];
+    const LimitForce rule = rules[c % 4];
     const double e = std::array{0.01, 0.3, 0.5, 0.9, 1.0}[static_cast<std::size_t>(c % 5)];  // cached map
     const double mu = 0.6 * u01(rng), mu_r = 0.4 * u01(rng), w = 0.7 * u01(rng);
     const PairLaw law = make_law(e, t, mu, mu_r, w, rule, c % 5 != 0, sand(), c % 7 == 0 ? steel() : sand());
@@ -761,17 +814,29 @@ TEST(ContactLawActionReaction, RandomGeometriesTorqueBalance) {
     // Independent limit force from closed forms.
     const double k = 4.0 / 3.0 * law.e_eq * std::sqrt(g.r_eq);
     const double hz = k * std::pow(delta, 1.5);
-    const Vec3 vc = g.v_rel - (ri * g.omega_i + rj * g.omega_j).cross(n);
+    const double ai = rj > 0 ? ri - 0.5 * delta : ri - delta, aj = rj > 0 ? rj - 0.5 * delta : 0.0;  // lever arms
+    EXPECT_DOUBLE_EQ(g.radius_i, ai);
+    EXPECT_DOUBLE_EQ(g.radius_j, aj);
+    const Vec3 vc = g.v_rel - (ai * g.omega_i + aj * g.omega_j).cross(n);
     double visco = hz - law.damping_normal * std::sqrt(g.m_eq * k) * std::pow(delta, 0.25) * vc.dot(n);
     if (t == Tension::clipped) visco = std::max(visco, 0.0);
     const double pulloff = 1.5 * kPi * g.r_min * w;
-    const double limit = rule == LimitForce::hertz ? hz
-                         : rule == LimitForce::net ? std::abs(visco - pulloff)
-                                                   : hz + pulloff;
-    const Vec3 m_roll = f.torque_i + ri * n.cross(ft);
+    const double limit = rule == LimitForce::repulsive ? std::max(visco, 0.0)
+                         : rule == LimitForce::hertz   ? hz
+                         : rule == LimitForce::net     ? std::abs(visco - pulloff)
+                                                       : hz + pulloff;
+    const Vec3 m_roll = f.torque_i + ai * n.cross(ft);
     const double scale = (ri + rj) * f.force_i.norm() + m_roll.norm() + 1e-300;
-    EXPECT_NEAR((f.torque_i + f.torque_j + (ri + rj) * n.cross(ft)).norm(), 0.0, 1e-12 * scale) << "case " << c;
-    EXPECT_NEAR((f.torque_j + rj * n.cross(ft) + m_roll).norm(), 0.0, 1e-12 * scale) << "case " << c;
+    EXPECT_NEAR((f.torque_i + f.torque_j + (ai + aj) * n.cross(ft)).norm(), 0.0, 1e-12 * scale) << "case " << c;
+    EXPECT_NEAR((f.torque_j + aj * n.cross(ft) + m_roll).norm(), 0.0, 1e-12 * scale) << "case " << c;
+    if (rj > 0) {
+      // Angular momentum: x_i - x_j = (r_i + r_j) n; the moment of the pair of forces plus both torques is 0.
+      const Vec3 branch = (ri + rj - delta) * n;
+      EXPECT_NEAR((branch.cross(f.force_i) + f.torque_i + f.torque_j).norm(), 0.0, 1e-12 * scale) << "case " << c;
+    } else {
+      // Wall: moment about the contact point (x_i - r_i n) is the rolling torque only.
+      EXPECT_NEAR((ai * n.cross(f.force_i) + f.torque_i - m_roll).norm(), 0.0, 1e-12 * scale) << "case " << c;
+    }
     EXPECT_NEAR(f.torque_i.dot(n), 0.0, 1e-12 * scale) << "case " << c;
     EXPECT_NEAR(f.torque_j.dot(n), 0.0, 1e-12 * scale) << "case " << c;
     EXPECT_NEAR(f.force_i.dot(n), visco - pulloff, 1e-12 * std::max(hz, pulloff) + 1e-12 * std::abs(visco))

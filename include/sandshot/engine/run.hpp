@@ -1,6 +1,9 @@
 #pragma once
 // `sandshot run`: a case from start to end with thermo output, tracked particles, timing and the
-// files of the output contract (log.txt, observables.json, final.h5, track.csv).
+// files of the output contract (log.txt, observables.json, final.h5, track.csv), plus checkpoints
+// (<out>/checkpoints/ckpt-<step>.h5: output.checkpoint_every steps, checkpoint_every_seconds of
+// simulated time, checkpoint_wall_minutes of wall time, and on SIGUSR1/SIGTERM, after which the run
+// stops cleanly) and snapshots (<out>/snapshots/, <out>/snapshots.xdmf).
 #include <sandshot/engine/simulation.hpp>
 
 #include <string>
@@ -10,6 +13,8 @@ namespace sandshot::engine {
 struct RunOptions {
   std::string out_dir = "out";
   bool quiet = false;  // no thermo on stdout (log.txt still written)
+  // Continue from a checkpoint: a file, or "latest" (the newest valid one in <out_dir>/checkpoints).
+  std::string restart;
 };
 
 struct RunSummary {
@@ -19,6 +24,8 @@ struct RunSummary {
   std::size_t particles = 0;
   std::size_t lost = 0;
   std::size_t removed = 0;
+  bool interrupted = false;          // stopped by SIGUSR1/SIGTERM after writing a checkpoint
+  std::string last_checkpoint;       // path of the last checkpoint written (empty if none)
 };
 
 RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI_Comm comm);

@@ -101,6 +101,8 @@ class Simulation {
   const contact::PairLaw& law(int a, int b) const { return laws_[static_cast<std::size_t>(a * nmat_ + b)]; }
   double skin() const { return skin_; }
   long rebuilds() const { return rebuilds_; }
+  long rebalances() const { return rebalances_; }
+  double last_imbalance() const { return last_imbalance_; }  // max/mean rank work at the last balance check
 
   // Global reductions (collective).
   std::size_t global_count() const;
@@ -119,6 +121,7 @@ class Simulation {
   void setup_laws();
   void setup_common(const std::vector<ParticleSeed>& seeds);
   void rebuild(const neighbor::HistoryRecords* restored = nullptr);
+  void maybe_rebalance();
   void compute_forces();
   template <bool Deterministic>
   void pair_forces();
@@ -148,6 +151,8 @@ class Simulation {
   long step_ = 0;
   long rebuilds_ = 0;
   long last_rebuild_step_ = -1;
+  long rebalances_ = 0;
+  double last_imbalance_ = 1.0;
   std::map<std::string, std::vector<double>> extra_;
   bool rebuild_requested_ = true;
   GlobalId next_id_ = 0;

@@ -77,12 +77,66 @@ struct OutputConfig {
   long track_every = 1;
   bool final_state = true;
   long timed_from_step = 0;                // the "Loop time" line times steps after this one (benchmarks)
+  long checkpoint_every = 0;               // steps, 0 = none: <out>/checkpoints/ckpt-<step>.h5
+  double checkpoint_every_seconds = 0;     // s of simulated time, 0 = none
+  double checkpoint_wall_minutes = 0;      // minutes of wall-clock time (rank 0's clock), 0 = none
+  long keep_checkpoints = 3;               // keep the newest K checkpoints (older ones are deleted)
 };
 
 struct NeighborConfig {
   double skin = 0;                         // m; 0 = 0.1 * smallest diameter
   double max_radius = 0;                   // m; largest radius that may appear later (sources); 0 = from particles
   double min_radius = 0;                   // m; smallest radius that may appear later (time step); 0 = from particles
+};
+
+struct BalanceConfig {
+  std::string method = "metis";            // "metis", "slab" (slabs along the longest block axis) or "none"
+  long check_every = 20;                   // rebuilds between imbalance checks
+  double threshold = 1.15;                 // rebalance when max/mean of the ranks' work (particles + contact entries) exceeds this
+};
+
+// `sources:` (cases/README.md): particles injected while the run goes (src/cases/sources.cpp).
+struct SourceConfig {
+  std::string kind = "line";               // "line": injection points evenly spaced on a segment
+  std::string name;                        // for output and checkpoint state; default source<index>
+  std::string material;
+  double radius = 0;                       // m
+  Vec3 from = Vec3::Zero(), to = Vec3::Zero();  // m, the segment's end points
+  long points = 1;                         // number of injection points on the segment (ends included)
+  double rate = 0;                         // particles/s (target mean rate)
+  Vec3 velocity = Vec3::Zero();            // m/s, initial velocity of injected particles
+  std::size_t count = 0;                   // total to inject
+  double start = 0;                        // s, first injection round
+  double interval = 0;                     // s between injection rounds; 0 = auto (2.2 R / |velocity|)
+  std::uint64_t seed = 1;                  // random stream (choice of free points)
+};
+
+// `probes.pile`: pile height above the box rim, profile and masses by region (src/cases/probes.cpp).
+struct PileProbeConfig {
+  bool enabled = false;
+  Vec3 box_lo = Vec3::Zero(), box_hi = Vec3::Zero();  // m, the box interior: x-range, floor (lo.y), rim (hi.y)
+  double count_top = 0;                    // m, top of the "in the box" region; 0 = rim + interior width
+  double bin_width = 0.002;                // m, profile bin width
+  std::optional<std::array<double, 2>> profile_range;  // m, x-range of the profile; default the box x-range
+  double rest_speed = 0.05;                // m/s, particles faster than this are not part of the pile
+  long overlap_every = 1000;               // steps between samples of the largest overlap / R (0 = never)
+};
+
+struct ProbesConfig {
+  PileProbeConfig pile;
+};
+
+// `stop.at_rest`: end the run once the kinetic energy per particle stays below a threshold.
+struct AtRestConfig {
+  bool enabled = false;
+  double after = 0;                        // s, only from this time on (e.g. after the lid opened)
+  double energy_per_particle = 0;          // J
+  double hold = 0.05;                      // s, for at least this long
+  long every = 100;                        // steps between checks
+};
+
+struct StopConfig {
+  AtRestConfig at_rest;
 };
 
 struct CaseConfig {
@@ -98,6 +152,10 @@ struct CaseConfig {
   std::vector<WallConfig> walls;
   std::vector<ParticleBlockConfig> particles;
   NeighborConfig neighbor;
+  std::vector<SourceConfig> sources;        // `sources:` (cases)
+  ProbesConfig probes;                     // `probes:` (cases)
+  StopConfig stop;                         // `stop:` (cases)
+  BalanceConfig balance;
   OutputConfig output;
   bool deterministic = false;              // sum forces in global-id order: bitwise identical for any rank count
   std::uint64_t seed = 12345;

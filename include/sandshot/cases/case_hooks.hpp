@@ -1,0 +1,27 @@
+#pragma once
+// What a case adds to the bare engine: sources (injectors, fill generators), sinks, and probes that
+// measure the paper's observables (pile height and profile, filling times, flow fronts, fill
+// fractions). run_case() attaches them, and writes their observables to observables.json.
+#include <sandshot/engine/simulation.hpp>
+
+#include <memory>
+#include <string>
+
+namespace sandshot::cases {
+
+class CaseHooks {
+ public:
+  virtual ~CaseHooks() = default;
+  // Called once after the Simulation is built (registers Simulation hooks).
+  virtual void attach(engine::Simulation& sim) = 0;
+  // Whether the case wants to stop early (e.g. pile at rest); collective, same answer on all ranks.
+  virtual bool done(const engine::Simulation& sim) { (void)sim; return false; }
+  // Append this case's observables as JSON members ("name": {...}, ...) without braces; rank 0 only
+  // writes, but the call is collective.
+  virtual std::string observables_json(const engine::Simulation& sim) = 0;
+};
+
+// The hooks for a case's `sources:`/`probes:` keys; never null (a case without them gets empty hooks).
+std::unique_ptr<CaseHooks> make_case_hooks(const io::CaseConfig& config);
+
+}  // namespace sandshot::cases

@@ -1,0 +1,74 @@
+#pragma once
+// Checkpoints: one HDF5 file per checkpoint, written and read collectively with MPI-IO (parallel
+// HDF5), readable on any rank count.
+//
+// Layout (format_version 1):
+//   /particles/<field>   one dataset per field of SANDSHOT_PARTICLE_FIELDS except image_shift, global
+//                        size N (N x 3 for Vec3), rank r's locals at its exclusive-scan offset
+//   /history/owner_id    int64 [M]: gid of the particle that owns the record (records by owner, in
+//                        the particles' file order)
+//   /history/partner_key int64 [M]; /history/tangential, /history/rolling double [M x 3]
+//   /history/first       int64 [N]: index of particle k's first record (its records end at first[k+1], or M)
+//   /extra/<name>        double [n]: SimulationState::extra (hook state)
+//   /state               attributes time, step, next_id, lost, removed, rebuilds, particles (N),
+//                        records (M), format_version, case_text, case_hash
+// Every dataset carries an attribute "checksum" (uint64): the sum modulo 2^64 over its rows of
+// FNV-1a-64(row bytes, seeded with the row index), which is position dependent and can be computed
+// in parallel on any split of the rows; it is verified on read.
+//
+// Safety: save_checkpoint writes "<dir>/ckpt-<step>.h5.tmp", closes it, re-opens and verifies sizes
+// and checksums, then rank 0 renames it to "ckpt-<step>.h5" (atomic) and deletes all but the newest K.
+#include <sandshot/engine/simulation.hpp>
+#include <sandshot/io/config.hpp>
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace sandshot::io {
+
+inline constexpr int kCheckpointFormatVersion = 1;
+
+// Hash (FNV-1a-64) of the resolved case text without the keys a restart may change: time.end,
+// time.steps and the whole output map.
+std::uint64_t case_hash(const std::string& case_text);
+
+// Write STATE (each rank its part) to PATH, collectively. `format_version` is for tests.
+void write_checkpoint(const std::string& path, const engine::SimulationState& state, const CaseConfig& config,
+                      MPI_Comm comm, int format_version = kCheckpointFormatVersion);
+
+// Write to DIR/ckpt-<step>.h5.tmp, verify, rename to DIR/ckpt-<step>.h5 and keep the newest `keep`
+// checkpoints of DIR. Returns the final path. Collective.
+std::string save_checkpoint(const std::string& dir, const engine::SimulationState& state, const CaseConfig& config,
+                            MPI_Comm comm, long keep);
+
+// Summary of a checkpoint file (same on every rank).
+struct CheckpointInfo {
+  int format_version = 0;
+  long step = 0;
+  double time = 0;
+  std::uint64_t particles = 0, records = 0;
+  std::string case_text;
+  std::uint64_t case_hash = 0;
+};
+
+// Open PATH and check that it is a complete sandshot checkpoint whose datasets match their sizes
+// and checksums (collective: each rank checks a share). Throws std::runtime_error("PATH: reason").
+CheckpointInfo verify_checkpoint(const std::string& path, MPI_Comm comm);
+
+// Read PATH for a run of CONFIG: refuses another format version or another case (by case_hash,
+// naming the keys that differ). Each rank gets a contiguous share of the particles with exactly
+// their history records; Simulation(config, comm, state) redistributes them. Collective.
+engine::SimulationState read_checkpoint(const std::string& path, const CaseConfig& config, MPI_Comm comm);
+
+// Checkpoint files DIR/ckpt-<step>.h5 by increasing step (complete names only, no .tmp).
+std::vector<std::string> list_checkpoints(const std::string& dir);
+
+// The newest checkpoint in DIR that verifies and belongs to CONFIG; invalid ones are skipped and
+// described in `skipped` ("FILE: reason"). Throws if there is none. Collective.
+std::string latest_checkpoint(const std::string& dir, const CaseConfig& config, MPI_Comm comm,
+                              std::vector<std::string>* skipped = nullptr);
+
+}  // namespace sandshot::io

@@ -1,0 +1,73 @@
+#include <sandshot/cases/case_hooks.hpp>
+#include <sandshot/cases/standard_hooks.hpp>
+
+#include <sstream>
+
+namespace sandshot::cases {
+
+StandardCaseHooks::StandardCaseHooks(const io::CaseConfig& config) {
+  for (const auto& s : config.sources) sources_.push_back(std::make_unique<LineSource>(s, config));
+  if (config.probes.pile.enabled) pile_.emplace(config.probes.pile);
+  if (config.stop.at_rest.enabled) at_rest_.emplace(config.stop.at_rest);
+}
+
+void StandardCaseHooks::attach(engine::Simulation& sim) {
+  initial_ = sim.global_count();
+  for (auto& s : sources_) s->attach(sim);
+  if (pile_) pile_->attach(sim);
+  if (at_rest_) at_rest_->attach(sim);
+}
+
+std::size_t StandardCaseHooks::injected() const {
+  std::size_t n = 0;
+  for (const auto& s : sources_) n += s->injected();
+  return n;
+}
+
+bool StandardCaseHooks::sources_finished() const {
+  for (const auto& s : sources_)
+    if (!s->finished()) return false;
+  return true;
+}
+
+bool StandardCaseHooks::done(const engine::Simulation& sim) {
+  // At rest counts only once every source has delivered its count.
+  if (!at_rest_ || !sources_finished()) return false;
+  return at_rest_->check(sim);
+}
+
+std::string StandardCaseHooks::observables_json(const engine::Simulation& sim) {
+  std::ostringstream s;
+  bool first = true;
+  const auto sep = [&] {
+    if (!first) s << ",\n";
+    first = false;
+  };
+  for (const auto& src : sources_) {
+    sep();
+    s << json_scalar("injected_" + src->config().name, static_cast<double>(src->injected()), "1");
+  }
+  if (!sources_.empty()) {
+    sep();
+    s << json_scalar("particles_injected", static_cast<double>(injected()), "1");
+  }
+  if (pile_) {
+    sep();
+    s << pile_->json(sim);  // collective
+  }
+  const double n = static_cast<double>(sim.global_count());
+  const double ke = sim.kinetic_energy();  // collective
+  sep();
+  s << json_scalar("kinetic_energy_per_particle", n > 0 ? ke / n : 0.0, "J");
+  if (at_rest_) {
+    sep();
+    s << json_scalar("at_rest_time", at_rest_->reached_at(), "s");
+  }
+  return s.str();
+}
+
+std::unique_ptr<CaseHooks> make_case_hooks(const io::CaseConfig& config) {
+  return std::make_unique<StandardCaseHooks>(config);
+}
+
+}  // namespace sandshot::cases

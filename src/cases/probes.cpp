@@ -1,0 +1,126 @@
+#include <sandshot/cases/probes.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+namespace sandshot::cases {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+}
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string json_scalar(const std::string& name, double value, const std::string& unit) {
+  return "  \"" + name + "\": {\"value\": " + json_number(value) + ", \"unit\": \"" + unit + "\", \"std\": null}";
+}
+
+std::string json_profile(const std::string& name, const std::vector<double>& x, const std::vector<double>& value,
+                         const std::string& unit) {
+  std::string s = "  \"" + name + "\": {\"x\": [";
+  for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + json_number(x[i]);
+  s += "], \"value\": [";
+  for (std::size_t i = 0; i < value.size(); ++i) s += (i ? ", " : "") + json_number(value[i]);
+  s += "], \"unit\": \"" + unit + "\", \"std\": null}";
+  return s;
+}
+
+PileMeasure measure_pile(const std::vector<engine::ParticleState>& all, const io::PileProbeConfig& c) {
+  PileMeasure m;
+  m.rim = c.box_hi.y();
+  const double x0 = c.box_lo.x(), x1 = c.box_hi.x(), floor = c.box_lo.y();
+  const double top = c.count_top > 0 ? c.count_top : m.rim + (x1 - x0);
+  const double p0 = c.profile_range ? (*c.profile_range)[0] : x0;
+  const double p1 = c.profile_range ? (*c.profile_range)[1] : x1;
+  const auto nbins = static_cast<std::size_t>(std::max(1.0, std::ceil((p1 - p0) / c.bin_width - 1e-9)));
+  m.profile.assign(nbins, kNaN);
+  for (std::size_t b = 0; b < nbins; ++b) m.profile_x.push_back(p0 + (static_cast<double>(b) + 0.5) * c.bin_width);
+  m.h_p = kNaN;
+  for (const auto& p : all) {
+    const double x = p.x.x(), y = p.x.y();
+    const bool in_box = x >= x0 && x <= x1 && y >= floor && y <= top;
+    const bool resting = p.v.norm() < c.rest_speed;
+    if (in_box) {
+      ++m.particles_in_box;
+      m.mass_in_box += p.mass;
+    } else {
+      ++m.particles_outside;
+      m.mass_outside += p.mass;
+    }
+    if (!resting || y < floor || y > top) continue;
+    const double h = y + p.radius - m.rim;
+    if (in_box) {
+      ++m.resting_in_box;
+      if (!(h <= m.h_p)) m.h_p = std::isnan(m.h_p) ? h : std::max(m.h_p, h);
+    }
+    if (x >= p0 && x < p1) {
+      const auto b = std::min(nbins - 1, static_cast<std::size_t>((x - p0) / c.bin_width));
+      if (std::isnan(m.profile[b]) || h > m.profile[b]) m.profile[b] = h;
+    }
+  }
+  return m;
+}
+
+void PileProbe::attach(engine::Simulation& sim) {
+  auto& extra = sim.extra_state();
+  const auto it = extra.find("probe.pile");
+  if (it != extra.end() && it->second.size() == 1) max_overlap_ = it->second[0];
+  if (c_.overlap_every <= 0) return;
+  sim.add_hook([this](engine::Simulation& s) {
+    if (s.step_count() % c_.overlap_every != 0) return;
+    max_overlap_ = std::max(max_overlap_, s.max_overlap_ratio());
+    s.extra_state()["probe.pile"] = {max_overlap_};
+  });
+}
+
+std::string PileProbe::json(const engine::Simulation& sim) const {
+  const PileMeasure m = measure(sim);
+  std::ostringstream s;
+  s << json_scalar("h_p", m.h_p, "m") << ",\n"
+    << json_profile("pile_profile", m.profile_x, m.profile, "m") << ",\n"
+    << json_scalar("pile_bin_width", c_.bin_width, "m") << ",\n"
+    << json_scalar("mass_in_box", m.mass_in_box, "kg") << ",\n"
+    << json_scalar("mass_outside", m.mass_outside, "kg") << ",\n"
+    << json_scalar("particles_in_box", static_cast<double>(m.particles_in_box), "1") << ",\n"
+    << json_scalar("particles_outside", static_cast<double>(m.particles_outside), "1") << ",\n"
+    << json_scalar("particles_removed", static_cast<double>(sim.removed()), "1");
+  if (c_.overlap_every > 0) s << ",\n" << json_scalar("max_overlap_ratio", max_overlap_, "1");
+  return s.str();
+}
+
+void AtRest::attach(engine::Simulation& sim) {
+  sim_ = &sim;
+  reached_at_ = kNaN;
+  auto& extra = sim.extra_state();
+  const auto it = extra.find("stop.at_rest");
+  if (it != extra.end() && it->second.size() == 1) below_since_ = it->second[0];
+}
+
+bool AtRest::check(const engine::Simulation& sim) {
+  if (reached_) return true;
+  if (sim.time() < c_.after || sim.step_count() % c_.every != 0) return false;
+  const double n = static_cast<double>(sim.global_count());
+  const double e = n > 0 ? sim.kinetic_energy() / n : 0.0;  // collective
+  last_e_ = e;
+  if (e < c_.energy_per_particle) {
+    if (below_since_ < 0) below_since_ = sim.time();
+    if (sim.time() - below_since_ >= c_.hold - 1e-12) {
+      reached_ = true;
+      reached_at_ = sim.time();
+    }
+  } else {
+    below_since_ = -1;
+  }
+  if (sim_) sim_->extra_state()["stop.at_rest"] = {below_since_};
+  return reached_;
+}
+
+}  // namespace sandshot::cases

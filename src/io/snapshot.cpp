@@ -1,0 +1,131 @@
+#include <sandshot/io/particle_io.hpp>
+#include <sandshot/io/snapshot.hpp>
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+namespace sandshot::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Time and particle count of an existing snapshot (rank 0, serial HDF5); false if unreadable.
+bool probe(const std::string& path, double& time, unsigned long long& n) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return false;
+  bool ok = false;
+  const hid_t a = H5Aopen(f, "time", H5P_DEFAULT);
+  if (a >= 0) {
+    ok = H5Aread(a, H5T_NATIVE_DOUBLE, &time) >= 0;
+    H5Aclose(a);
+  }
+  const hid_t d = H5Dopen2(f, "particles/x", H5P_DEFAULT);
+  if (d >= 0) {
+    const hid_t s = H5Dget_space(d);
+    hsize_t dims[2] = {0, 0};
+    ok = ok && H5Sget_simple_extent_dims(s, dims, nullptr) == 2;
+    n = dims[0];
+    H5Sclose(s);
+    H5Dclose(d);
+  } else {
+    ok = false;
+  }
+  H5Fclose(f);
+  return ok;
+}
+
+void data_item(std::ostringstream& o, const SnapshotEntry& e, const char* dataset, int cols, const char* type, int precision) {
+  o << "          <DataItem Dimensions=\"" << e.particles;
+  if (cols > 1) o << ' ' << cols;
+  o << "\" NumberType=\"" << type << "\" Precision=\"" << precision << "\" Format=\"HDF\">" << e.file << ":/particles/"
+    << dataset << "</DataItem>\n";
+}
+
+}  // namespace
+
+std::string xdmf_text(const std::vector<SnapshotEntry>& entries) {
+  std::ostringstream o;
+  o.precision(17);
+  o << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"3.0\">\n  <Domain>\n"
+    << "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  for (const auto& e : entries) {
+    o << "      <Grid Name=\"step-" << e.step << "\" GridType=\"Uniform\">\n"
+      << "        <Time Value=\"" << e.time << "\"/>\n"
+      << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << e.particles << "\" NodesPerElement=\"1\"/>\n"
+      << "        <Geometry GeometryType=\"XYZ\">\n";
+    data_item(o, e, "x", 3, "Float", 8);
+    o << "        </Geometry>\n";
+    struct A {
+      const char* name;
+      const char* dataset;
+      int cols;
+      const char* type;
+      int precision;
+    };
+    for (const A& a : {A{"velocity", "v", 3, "Float", 8}, A{"spin", "omega", 3, "Float", 8}, A{"radius", "radius", 1, "Float", 8},
+                       A{"id", "id", 1, "Int", 8}, A{"rank", "rank", 1, "Int", 4}}) {
+      o << "        <Attribute Name=\"" << a.name << "\" AttributeType=\"" << (a.cols == 3 ? "Vector" : "Scalar")
+        << "\" Center=\"Node\">\n";
+      data_item(o, e, a.dataset, a.cols, a.type, a.precision);
+      o << "        </Attribute>\n";
+    }
+    o << "      </Grid>\n";
+  }
+  o << "    </Grid>\n  </Domain>\n</Xdmf>\n";
+  return o.str();
+}
+
+SnapshotSeries::SnapshotSeries(std::string out_dir, MPI_Comm comm, long from_step) : out_dir_(std::move(out_dir)), comm_(comm) {
+  MPI_Comm_rank(comm_, &rank_);
+  if (rank_ == 0) {
+    fs::create_directories(fs::path(out_dir_) / "snapshots");
+    if (from_step >= 0) {  // restart: keep the earlier snapshots of this output folder
+      static const std::regex re(R"(snap-([0-9]+)\.h5)");
+      std::error_code ec;
+      for (const auto& f : fs::directory_iterator(fs::path(out_dir_) / "snapshots", ec)) {
+        std::smatch m;
+        const std::string name = f.path().filename().string();
+        if (!std::regex_match(name, m, re)) continue;
+        SnapshotEntry e;
+        e.step = std::stol(m[1].str());
+        e.file = "snapshots/" + name;
+        if (e.step <= from_step && probe(f.path().string(), e.time, e.particles)) entries_.push_back(e);
+      }
+      std::sort(entries_.begin(), entries_.end(), [](const SnapshotEntry& a, const SnapshotEntry& b) { return a.step < b.step; });
+    }
+  }
+  MPI_Barrier(comm_);
+}
+
+void SnapshotSeries::write(const ParticleStore& p, double time, long step) {
+  SnapshotEntry e;
+  e.step = step;
+  e.time = time;
+  e.file = "snapshots/snap-" + std::to_string(step) + ".h5";
+  const auto n = static_cast<unsigned long long>(p.n_local);
+  MPI_Allreduce(&n, &e.particles, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm_);
+  write_particles_h5((fs::path(out_dir_) / e.file).string(), p, time, step, comm_);
+  entries_.erase(std::remove_if(entries_.begin(), entries_.end(), [&](const SnapshotEntry& x) { return x.step >= step; }),
+                 entries_.end());
+  entries_.push_back(e);
+  if (rank_ == 0) write_xdmf();
+}
+
+void SnapshotSeries::write_xdmf() const {
+  const fs::path final_path = fs::path(out_dir_) / "snapshots.xdmf";
+  const fs::path tmp = final_path.string() + ".tmp";
+  {
+    std::ofstream f(tmp);
+    f << xdmf_text(entries_);
+  }
+  std::error_code ec;
+  fs::rename(tmp, final_path, ec);
+}
+
+}  // namespace sandshot::io

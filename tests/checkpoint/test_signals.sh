@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# SIGUSR1 to a real `mpirun -np 2 sandshot run`: the run writes a checkpoint, exits 0 with a message,
+# and the checkpoint restarts. Usage: test_signals.sh SANDSHOT SOURCE_DIR WORK_DIR
+set -u
+bin=$1 src=$2 work=$3
+rm -rf "$work" && mkdir -p "$work"
+fail() { echo "FAIL: $*"; cat "$work/stdout" "$work/stderr" 2>/dev/null | tail -30; exit 1; }
+case_file=$src/tests/checkpoint/ckpt_case.yaml
+mpirun -np 2 --oversubscribe "$bin" run "$case_file" --out "$work/out" --quiet \
+  --set time.steps=100000000 --set output.checkpoint_every=100000000 >"$work/stdout" 2>"$work/stderr" &
+pid=$!
+sleep 2.5
+kill -0 "$pid" 2>/dev/null || fail "the run ended before the signal"
+kill -USR1 "$pid"
+for _ in $(seq 1 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$pid" 2>/dev/null; then kill -KILL "$pid"; fail "no exit within 30 s of SIGUSR1"; fi
+wait "$pid"; rc=$?
+[ "$rc" -eq 0 ] || fail "exit status $rc after SIGUSR1"
+grep -q "stopped by signal" "$work/stderr" || fail "no 'stopped by signal' message on stderr"
+grep -q "stopped by signal 10" "$work/out/log.txt" || fail "no 'stopped by signal 10' line in log.txt"
+ckpt=$(ls "$work/out/checkpoints"/ckpt-*.h5 2>/dev/null | head -1)
+[ -n "$ckpt" ] || fail "no checkpoint written"
+[ -z "$(ls "$work/out/checkpoints"/*.tmp 2>/dev/null)" ] || fail "a .tmp file was left behind"
+step=$(basename "$ckpt" .h5); step=${step#ckpt-}
+echo "checkpoint at step $step: $ckpt"
+# It verifies and continues (10 more steps, on 1 rank).
+mpirun -np 1 "$bin" run "$case_file" --out "$work/out" --quiet --restart latest \
+  --set time.steps=$((step + 10)) >"$work/stdout2" 2>"$work/stderr2" || { cat "$work/stderr2"; fail "restart failed"; }
+grep -q "restarted from $ckpt at step $step" "$work/out/log.txt" || fail "log.txt does not report the restart"
+grep -q "for 10 steps" "$work/out/log.txt" || fail "the restart did not run the 10 remaining steps"
+echo "PASS"
