@@ -45,7 +45,7 @@ double now() { return std::chrono::duration<double>(std::chrono::steady_clock::n
 std::string limits_text(const TimestepLimits& l) {
   std::ostringstream s;
   s << "time step limits: Rayleigh " << l.rayleigh << " s, Hertz collision " << l.collision << " s, travel "
-    << l.travel << " s -> limit " << l.limit << " s; dt = " << l.chosen << " s" << (l.forced ? " (forced above the limit)" : "");
+    << l.travel << " s, dashpot " << l.damping << " s -> limit " << l.limit << " s; dt = " << l.chosen << " s" << (l.forced ? " (forced above the limit)" : "");
   return s.str();
 }
 

@@ -108,12 +108,22 @@ void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
 
   std::vector<double> smallest(static_cast<std::size_t>(nmat_), std::numeric_limits<double>::infinity());
   double r_min = std::numeric_limits<double>::infinity();
-  for (const auto& s : seeds) {
-    auto& m = smallest[static_cast<std::size_t>(s.material)];
-    m = std::min(m, s.radius);
-    r_min = std::min(r_min, s.radius);
-    r_max_ = std::max(r_max_, s.radius);
-  }
+  auto consider = [&](int material, double radius) {
+    if (material < 0 || !(radius > 0)) return;
+    auto& m = smallest[static_cast<std::size_t>(material)];
+    m = std::min(m, radius);
+    r_min = std::min(r_min, radius);
+    r_max_ = std::max(r_max_, radius);
+  };
+  for (const auto& s : seeds) consider(s.material, s.radius);
+  // Particles that sources will inject, and (for a restart that holds none) the case's own blocks,
+  // size the time step and the neighbour cutoff too.
+  for (const auto& src : config_.sources) consider(config_.material_index(src.material), src.radius);
+  if (seeds.empty())
+    for (const auto& blk : config_.particles) {
+      consider(config_.material_index(blk.material), blk.radius);
+      for (double r : blk.radii) consider(config_.material_index(blk.material), r);
+    }
   if (config_.neighbor.max_radius > r_max_) r_max_ = config_.neighbor.max_radius;
   if (config_.neighbor.min_radius > 0) {
     r_min = std::min(r_min, config_.neighbor.min_radius);

@@ -332,6 +332,7 @@ TEST(Checkpoint, KeepsTheNewestKAndLatestSkipsInvalid) {
   std::string names;
   for (const auto& f : files) names += fs::path(f).filename().string() + " ";
   EXPECT_EQ(names, "ckpt-3.h5 ckpt-4.h5 ") << "rank " << my_rank();
+  MPI_Barrier(MPI_COMM_WORLD);  // every rank listed before rank 0 adds files
   if (my_rank() == 0) {
     std::ofstream(dir + "/ckpt-99.h5") << "garbage";
     std::ofstream(dir + "/ckpt-100.h5.tmp") << "partial";
@@ -340,7 +341,7 @@ TEST(Checkpoint, KeepsTheNewestKAndLatestSkipsInvalid) {
   std::vector<std::string> skipped;
   EXPECT_EQ(fs::path(io::latest_checkpoint(dir, cfg, MPI_COMM_WORLD, &skipped)).filename(), "ckpt-4.h5");
   EXPECT_EQ(skipped.size(), 1u);
-  if (!skipped.empty()) EXPECT_NE(skipped[0].find("ckpt-99.h5: not an HDF5 file"), std::string::npos) << skipped[0];
+  for (const auto& w : skipped) EXPECT_NE(w.find("ckpt-99.h5: not an HDF5 file"), std::string::npos) << w;
   const std::string none = scratch("none");
   EXPECT_NE(error_of([&] { io::latest_checkpoint(none, cfg, MPI_COMM_WORLD); }).find("no valid checkpoint"), std::string::npos);
 }

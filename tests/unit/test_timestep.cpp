@@ -1,4 +1,5 @@
 // Time-step limits (seed Section 3.6) for the paper's material, against closed forms.
+#include <sandshot/contact/restitution_map.hpp>
 #include <sandshot/engine/timestep.hpp>
 #include <sandshot/io/config.hpp>
 
@@ -47,7 +48,18 @@ TEST(Timestep, PaperMaterialLimitsMatchClosedForms) {
   const double t_pw = 2.94326 * std::pow(15 * m * v * v / (16 * e_pw * std::sqrt(1e-3)), 0.4) / v;
   EXPECT_NEAR(lim.collision, std::min(t_pp, t_pw), 1e-15);
   EXPECT_NEAR(lim.travel, 1e-3 / (10 * 16), 1e-18);
-  EXPECT_NEAR(lim.limit, std::min({0.25 * lim.rayleigh, lim.collision / 50, lim.travel}), 1e-18);
+  // Explicit dashpot stability: m_eq / gamma_n at the undamped peak overlap, gamma_n = alpha sqrt(m K) d^(1/4).
+  const double alpha = contact::damping_for_restitution(0.01, contact::Tension::clipped);
+  auto damping = [alpha, v](double e_eq, double r_eq, double m_eq) {
+    const double k = 4.0 / 3.0 * e_eq * std::sqrt(r_eq);
+    const double dmax = std::pow(15 * m_eq * v * v / (16 * e_eq * std::sqrt(r_eq)), 0.4);
+    return m_eq / (alpha * std::sqrt(m_eq * k) * std::pow(dmax, 0.25));
+  };
+  EXPECT_NEAR(lim.damping, std::min(damping(e_pp, 0.5e-3, m / 2), damping(e_pw, 1e-3, m)), 1e-18);
+  // In scaled units the dashpot time is t*/(alpha (5/4)^0.1) = 0.091 t*, above t_c/50 = 0.064 t*: the
+  // default 50 steps per collision already keep the strongest damping (e = 0.01) stable.
+  EXPECT_GT(lim.damping, lim.collision / 50);
+  EXPECT_NEAR(lim.limit, std::min({0.25 * lim.rayleigh, lim.collision / 50, lim.travel, lim.damping}), 1e-18);
   EXPECT_EQ(lim.chosen, lim.limit);
 }
 

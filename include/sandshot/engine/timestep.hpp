@@ -9,7 +9,8 @@ struct TimestepLimits {
   double rayleigh = 0;    // s, pi R sqrt(rho/G) / (0.1631 nu + 0.8766), smallest over particle materials
   double collision = 0;   // s, elastic Hertz contact duration at max_impact_speed (shortest pair type)
   double travel = 0;      // s, R / (10 max_impact_speed)
-  double limit = 0;       // s, min(rayleigh * dt_fraction, collision / collision_steps, travel)
+  double damping = 0;     // s, m_eq / gamma_n at the deepest overlap (explicit dashpot stability is 2 m/gamma)
+  double limit = 0;       // s, min(rayleigh * dt_fraction, collision / collision_steps, travel, damping)
   double chosen = 0;      // s, the dt used
   bool forced = false;    // explicit dt above the limit, allowed by force_dt
 };
