@@ -114,3 +114,16 @@ add_test(NAME cases_tests_np2
                  --gtest_filter=-*SmallPile*)
 set_tests_properties(cases_tests_np2 PROPERTIES LABELS cases TIMEOUT 120
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# Job scripts (jobscripts/, tests/scripts/test_jobscripts.sh, test_restart_chain.sh): --help and --dry-run of
+# every SLURM/PBS script checked for the sbatch/qsub/mpirun/srun lines (no batch system is used); the local
+# restart chain (3 segments, 1 and 2 ranks) bitwise equal to the uninterrupted run.
+add_test(NAME jobscripts_dry_run
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_jobscripts.sh $<TARGET_FILE:sandshot> ${PROJECT_SOURCE_DIR})
+set_tests_properties(jobscripts_dry_run PROPERTIES LABELS unit TIMEOUT 60
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+add_test(NAME jobscripts_restart_chain
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_restart_chain.sh $<TARGET_FILE:sandshot> ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/jobscripts_restart_chain)
+set_tests_properties(jobscripts_restart_chain PROPERTIES LABELS checkpoint TIMEOUT 120
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

@@ -72,9 +72,15 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
   std::string restart_file;
   std::vector<std::string> skipped;
   std::unique_ptr<Simulation> sim_ptr;
+  double restart_read_seconds = 0, restart_setup_seconds = 0;
   if (!options.restart.empty()) {
     restart_file = options.restart == "latest" ? io::latest_checkpoint(ckpt_dir, config, comm, &skipped) : options.restart;
-    sim_ptr = std::make_unique<Simulation>(config, comm, io::read_checkpoint(restart_file, config, comm));
+    const double t_read0 = now();
+    auto state = io::read_checkpoint(restart_file, config, comm);  // open, read, verify checksums
+    MPI_Barrier(comm);
+    restart_read_seconds = now() - t_read0;
+    sim_ptr = std::make_unique<Simulation>(config, comm, std::move(state));
+    restart_setup_seconds = now() - t_read0 - restart_read_seconds;
   } else {
     sim_ptr = std::make_unique<Simulation>(config, comm);
   }
@@ -90,6 +96,16 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
   if (!restart_file.empty())
     thermo.message("restarted from " + restart_file + " at step " + std::to_string(start_step) + ", time " +
                    std::to_string(sim.time()) + " s");
+  if (!restart_file.empty()) {
+    // Machine-readable timing line for bench/checkpoint_bandwidth.sh.
+    std::error_code ec;
+    const auto bytes = fs::file_size(restart_file, ec);
+    char msg[1024];
+    std::snprintf(msg, sizeof msg, "restart: read %s (%lld bytes) in %.6f s; simulation set up from it in %.6f s",
+                  restart_file.c_str(), ec ? -1LL : static_cast<long long>(bytes), restart_read_seconds,
+                  restart_setup_seconds);
+    thermo.message(msg);
+  }
   const long total = sim.total_steps();
   StopSignals stop_signals;
   RunSummary summary;
@@ -104,6 +120,13 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
     std::snprintf(msg, sizeof msg, "checkpoint (%s) at step %ld: %s (%.3g s)", why, sim.step_count(),
                   summary.last_checkpoint.c_str(), last_ckpt_wall - t0);
     thermo.message(msg);
+    // Machine-readable timing line for bench/checkpoint_bandwidth.sh (the time includes the re-read check).
+    std::error_code ec;
+    const auto bytes = fs::file_size(summary.last_checkpoint, ec);
+    char line[1024];
+    std::snprintf(line, sizeof line, "checkpoint: wrote %s (%lld bytes) in %.6f s", summary.last_checkpoint.c_str(),
+                  ec ? -1LL : static_cast<long long>(bytes), last_ckpt_wall - t0);
+    thermo.message(line);
   };
 
   // Tracked particles: one row per particle per track step, written by rank 0.

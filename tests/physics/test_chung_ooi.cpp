@@ -1,5 +1,5 @@
 // Chung & Ooi (2011) particle-impact benchmarks CO-1 .. CO-8 against closed forms and the digitized
-// reference values of /work/shared/data/chung_ooi_2011.md (cited below as "C&O CO-n"). Every impact
+// reference values of shared/data/chung_ooi_2011.md (cited below as "C&O CO-n"). Every impact
 // runs with dt = (elastic Hertz contact time at the impact speed) / 200, no gravity, and a "rigid"
 // wall material (E = 1e9 x the particle's, so the wall compliance changes E* by 1e-9 relative).
 #include "sim_helpers.hpp"

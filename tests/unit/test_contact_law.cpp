@@ -2,7 +2,7 @@
 // src/contact/hertz_mindlin.cpp). Every check compares against a closed form or against a reference
 // integrated here, independently of the engine; the tolerance of each check is stated next to it.
 // Materials are the seed paper's Table 2 (sand E = 17 GPa, nu = 0.3, rho = 2100; steel wall E = 200 GPa,
-// nu = 0.3) unless a benchmark (Chung & Ooi 2011, /work/shared/data/chung_ooi_2011.md) says otherwise.
+// nu = 0.3) unless a benchmark (Chung & Ooi 2011, shared/data/chung_ooi_2011.md) says otherwise.
 #include <sandshot/contact/hertz_mindlin.hpp>
 #include <sandshot/contact/restitution_map.hpp>
 

@@ -1,5 +1,5 @@
 #pragma once
-// Reader for the plain-text LAMMPS data files of the peer benchmark (/work/shared/peer-bench/data/,
+// Reader for the plain-text LAMMPS data files of the peer benchmark (shared/peer-bench/data/,
 // written by LAMMPS `write_data`, cleaned by gen/datatool.py). SI units throughout.
 //
 // Accepted format (a subset of LAMMPS `read_data` for atom_style sphere):

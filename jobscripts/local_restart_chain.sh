@@ -1,0 +1,130 @@
+#!/usr/bin/env bash
+# The restart chain of slurm_restart_chain.sh / pbs_restart_chain.sh, on this machine with short
+# segments: runs a small case once uninterrupted (WORK/ref) and once as K segments (WORK/chain), each
+# segment a separate `sandshot run ... --restart latest` (the first starts fresh) with time.steps raised
+# by S and output.checkpoint_every=S, so each segment ends with a checkpoint. Then it compares the two
+# final.h5 files particle by particle (matched by id) and prints PASS when every field is bitwise equal,
+# else FAIL, with the max difference. Checkpoints are taken right after a forced neighbour rebuild, so a
+# same-rank-count restart must be bit for bit identical.
+set -euo pipefail
+
+usage() {
+  cat <<'EOF_USAGE'
+Usage: local_restart_chain.sh [options] [--set key=value ...]
+
+  --case FILE           a case with time.steps (default: tests/checkpoint/ckpt_case.yaml)
+  --ranks N             MPI ranks for both runs (default 1)
+  --segments K          number of segments of the chained run (default 3)
+  --steps S             steps per segment (default 200); both runs go to K*S steps
+  --work DIR            work folder (default: $SANDSHOT_OUT/local_restart_chain, SANDSHOT_OUT default
+                        out/); DIR/ref and DIR/chain are deleted and rewritten
+  --bin PATH            sandshot executable (default: $SANDSHOT_BIN, $SANDSHOT_EXE, build/release/sandshot)
+  --set key=value       extra case override for both runs (repeatable)
+  --dry-run             print the mpirun commands instead of running them
+  -h, --help            this text
+
+Both runs use output.checkpoint_every=S and output.final_state=true, so they differ only in the
+restarts. Needs Debian's /usr/bin/python3 with h5py and numpy for the comparison. Exit status 0 on PASS.
+EOF_USAGE
+}
+die() { echo "local_restart_chain: $*" >&2; exit 2; }
+show() { printf '%q ' "$@" | sed 's/ $//'; echo; }
+
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+root=$(cd "$here/.." && pwd)
+case_file=$root/tests/checkpoint/ckpt_case.yaml ranks=1 segments=3 steps=200 work="" bin="" dry=0
+sets=()
+while (($#)); do
+  case $1 in
+    --case) case_file=${2:?}; shift 2 ;;
+    --ranks) ranks=${2:?}; shift 2 ;;
+    --segments) segments=${2:?}; shift 2 ;;
+    --steps) steps=${2:?}; shift 2 ;;
+    --work) work=${2:?}; shift 2 ;;
+    --bin) bin=${2:?}; shift 2 ;;
+    --set) sets+=("${2:?--set needs key=value}"); shift 2 ;;
+    --dry-run) dry=1; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) die "unknown argument '$1' (see --help)" ;;
+  esac
+done
+for v in ranks segments steps; do [[ "${!v}" =~ ^[1-9][0-9]*$ ]] || die "--$v must be a positive integer"; done
+work=${work:-${SANDSHOT_OUT:-out}/local_restart_chain}
+[[ "$work" == /* ]] || work=$PWD/$work
+bin=${bin:-${SANDSHOT_BIN:-${SANDSHOT_EXE:-$root/build/release/sandshot}}}
+[[ -f "$case_file" ]] || die "no case file $case_file"
+((dry)) || [[ -x "$bin" ]] || die "no sandshot executable at $bin (set SANDSHOT_BIN or --bin)"
+
+launch=(mpirun -np "$ranks")
+ncpu=$(nproc 2>/dev/null || echo 1)
+((ranks > ncpu)) && launch+=(--oversubscribe)
+common=(--quiet --set "output.checkpoint_every=$steps" --set output.final_state=true)
+for s in "${sets[@]}"; do common+=(--set "$s"); done
+total=$((segments * steps))
+
+run() {
+  if ((dry)); then show "$@"; return 0; fi
+  echo "+ $(show "$@")" >&2
+  "$@"
+}
+
+((dry)) || { rm -rf "$work/ref" "$work/chain"; mkdir -p "$work"; }
+((dry)) || echo "local_restart_chain: $(basename "$case_file"), $ranks rank(s), $segments x $steps steps, $("$bin" --version)"
+run "${launch[@]}" "$bin" run "$case_file" --out "$work/ref" "${common[@]}" --set "time.steps=$total"
+for ((k = 1; k <= segments; k++)); do
+  restart=()
+  ((k > 1)) && restart=(--restart latest)
+  run "${launch[@]}" "$bin" run "$case_file" --out "$work/chain" "${common[@]}" --set "time.steps=$((k * steps))" \
+    "${restart[@]}"
+  if ((!dry && k > 1)) && ! grep -q "restarted from .* at step $(((k - 1) * steps))" "$work/chain/log.txt"; then
+    echo "FAIL: segment $k did not restart from the checkpoint at step $(((k - 1) * steps)) (see $work/chain/log.txt)"
+    exit 1
+  fi
+done
+((dry)) && exit 0
+
+py=/usr/bin/python3
+[[ -x "$py" ]] || py=python3
+"$py" - "$work/ref/final.h5" "$work/chain/final.h5" <<'EOF_PY'
+import sys
+import h5py
+import numpy as np
+
+ref_path, chain_path = sys.argv[1], sys.argv[2]
+with h5py.File(ref_path, "r") as a, h5py.File(chain_path, "r") as b:
+    problems = []
+    for attr in ("step", "time"):
+        va, vb = a.attrs.get(attr), b.attrs.get(attr)
+        if va is None or vb is None or np.asarray(va).tobytes() != np.asarray(vb).tobytes():
+            problems.append(f"attribute {attr}: {va!r} vs {vb!r}")
+    pa, pb = a["particles"], b["particles"]
+    ia, ib = pa["id"][()], pb["id"][()]
+    if len(ia) != len(ib) or not np.array_equal(np.sort(ia), np.sort(ib)):
+        print(f"FAIL: particle ids differ ({len(ia)} vs {len(ib)} particles)")
+        sys.exit(1)
+    oa, ob = np.argsort(ia, kind="stable"), np.argsort(ib, kind="stable")
+    fields = sorted(set(pa.keys()) | set(pb.keys()))
+    max_diff, worst = 0.0, ""
+    for f in fields:
+        if f == "rank":  # the owning rank, not state
+            continue
+        if f not in pa or f not in pb:
+            problems.append(f"field {f} missing in one file")
+            continue
+        xa, xb = pa[f][()][oa], pb[f][()][ob]
+        if xa.shape != xb.shape or xa.dtype != xb.dtype:
+            problems.append(f"field {f}: shape/dtype {xa.shape} {xa.dtype} vs {xb.shape} {xb.dtype}")
+            continue
+        if np.issubdtype(xa.dtype, np.number) and xa.size:
+            d = float(np.max(np.abs(xa.astype(np.float64) - xb.astype(np.float64))))
+            if d > max_diff or not worst:
+                max_diff, worst = max(d, max_diff), (f if d >= max_diff else worst)
+        if xa.tobytes() != xb.tobytes():
+            n = int(np.count_nonzero(np.any((xa != xb).reshape(len(xa), -1), axis=1)))
+            problems.append(f"field {f}: {n} particle(s) differ")
+    print(f"compared {len(ia)} particles by id, fields {', '.join(f for f in fields if f != 'rank')}")
+    if problems:
+        print("FAIL: " + "; ".join(problems) + f"; max |difference| {max_diff:.6g} (field {worst})")
+        sys.exit(1)
+    print(f"PASS: chained final.h5 is bitwise equal to the uninterrupted one; max |difference| {max_diff:g}")
+EOF_PY
