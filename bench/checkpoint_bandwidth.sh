@@ -38,8 +38,8 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMP_NUM_THREADS
 ncpu=$(nproc)
 deck=$here/sandshot/bed.yaml
 
-dd_rate() {  # dd's own summary "... bytes (...) copied, S s, R MB/s" -> "S R"
-  sed -n 's/.* copied, \([0-9.e+-]*\) s, \([0-9.]*\) \([kMG]\)B\/s$/\1 \2 \3/p' | awk '{m = $3 == "G" ? 1000 : ($3 == "k" ? 0.001 : 1); printf "%s %.1f", $1, $2 * m}'
+dd_rate() {  # dd's summary "B bytes (...) copied, S s, ..." -> "S MB/s" (B / S / 1e6; dd rounds its own rate)
+  tr '\r' '\n' | sed -n 's/^\([0-9]*\) bytes .* copied, \([0-9.e+-]*\) s,.*/\1 \2/p' | tail -1 | awk '{printf "%s %.1f\n", $2, $1 / $2 / 1e6}'
 }
 echo "# raw disk ($(df -h "$out" | awk 'NR == 2 {print $1 " " $6}')), dd 1 GiB:"
 dd if=/dev/zero of="$out/dd.tmp" bs=1M count=1024 oflag=direct 2> "$out/dd1.txt"

@@ -25,19 +25,21 @@ def main():
         sys.exit(__doc__)
     png, paths = sys.argv[1], sys.argv[2:]
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    allranks = set()
     for path in paths:
         d = load(path)
         if d is None:
             continue
         lab = os.path.splitext(os.path.basename(path))[0].replace("scaling-", "")
         r = d["ranks"]
+        allranks.update(int(x) for x in r)
         ax[0].plot(r, d["efficiency"], "o-", label=lab)
         l1, = ax[1].plot(r, d["psteps_per_s"], "o-", label=f"{lab} total")
         ax[1].plot(r, d["psteps_per_s_core"], "s--", color=l1.get_color(), label=f"{lab} per core")
         bottom = [0.0] * len(r)
         for key, hatch in (("pair", ""), ("neigh", "//"), ("comm", ".."), ("modify", "xx"), ("other", "--")):
             x = [ri + (paths.index(path) - (len(paths) - 1) / 2) * 0.25 for ri in r]
-            ax[2].bar(x, d[key], 0.22, bottom=bottom, hatch=hatch, label=f"{lab} {key}" if path == paths[0] or True else None,
+            ax[2].bar(x, d[key], 0.22, bottom=bottom, hatch=hatch, label=f"{lab} {key}",
                       edgecolor="k", linewidth=0.5)
             bottom = [b + v for b, v in zip(bottom, d[key])]
     ax[0].axhline(1.0, color="gray", lw=0.8)
@@ -46,6 +48,7 @@ def main():
     ax[1].set(xlabel="ranks", ylabel="particle-steps / s", title="throughput")
     ax[2].set(xlabel="ranks", ylabel="share of summed phase time", title="phases (Pair, Neigh, Comm, Modify, Other)")
     for a in ax:
+        a.set_xticks(sorted(allranks))
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
     fig.suptitle("sandshot scaling (noisy 2-vCPU VM)")

@@ -19,6 +19,11 @@ std::vector<sandshot::io::Override> parse_overrides(const std::vector<std::strin
 
 }  // namespace
 
+// Under AddressSanitizer (the debug preset) Open MPI's own allocations in MPI_Init/MPI_Finalize are
+// reported as leaks by LeakSanitizer; they are not ours, so leak detection is off for MPI programs.
+extern "C" const char* __asan_default_options();
+extern "C" const char* __asan_default_options() { return "detect_leaks=0"; }
+
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   int rank = 0;
