@@ -22,7 +22,6 @@ set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 exe=${SANDSHOT_EXE:-$here/../build/release/sandshot}
 pdata=${PEER_DATA:-$here/../../shared/peer-bench/data}
-[ -d "$pdata" ] || pdata=/work/shared/peer-bench/data
 sizes="1M 4M" ranks="1 2" out=/tmp/sandshot-ckpt-bw
 while [ $# -gt 0 ]; do
   case $1 in

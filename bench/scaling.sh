@@ -21,7 +21,6 @@ set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 exe=${SANDSHOT_EXE:-$here/../build/release/sandshot}
 pdata=${PEER_DATA:-$here/../../shared/peer-bench/data}
-[ -d "$pdata" ] || pdata=/work/shared/peer-bench/data
 mode=${1:-}; shift || true
 [ "$mode" = strong ] || [ "$mode" = weak ] || { sed -n '2,4p' "$0" >&2; exit 2; }
 ranks="1 2" cs=bed steps=400 warm=100 out="" data="" hi=""
