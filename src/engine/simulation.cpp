@@ -310,14 +310,16 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
     x_at_rebuild_.assign(p_.x.begin(), p_.x.begin() + static_cast<std::ptrdiff_t>(p_.n_local));
     time_at_rebuild_ = time_;
     if (config_.deterministic) {
-      // Per local particle, its pair entries ordered by the partner's id.
+      // Per local particle, its pair entries ordered by the partner's id, each coded as
+      // 2 k + (1 if the particle is the pair's larger id, i.e. receives -F and torque_j).
       const std::size_t n = p_.n_local;
-      std::vector<std::vector<std::pair<GlobalId, Index>>> per(n);
+      std::vector<std::vector<std::pair<GlobalId, std::int64_t>>> per(n);
       for (std::size_t i = 0; i < n; ++i)
         for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
           const auto j = static_cast<std::size_t>(pairs_.partner[k]);
-          per[i].emplace_back(p_.gid[j], k);
-          if (j < n) per[j].emplace_back(p_.gid[i], ~k);
+          const bool i_first = p_.gid[i] < p_.gid[j];
+          per[i].emplace_back(p_.gid[j], 2 * static_cast<std::int64_t>(k) + (i_first ? 0 : 1));
+          if (j < n) per[j].emplace_back(p_.gid[i], 2 * static_cast<std::int64_t>(k) + (i_first ? 1 : 0));
         }
       gather_offset_.assign(n + 1, 0);
       gather_entry_.clear();
@@ -413,9 +415,9 @@ void Simulation::pair_forces() {
   const double dt = limits_.chosen;
   const std::size_t n_local = p_.n_local;
   if constexpr (Deterministic) {
-    pair_force_.assign(pairs_.size(), Vec3::Zero());
-    pair_torque_i_.assign(pairs_.size(), Vec3::Zero());
-    pair_torque_j_.assign(pairs_.size(), Vec3::Zero());
+    pair_force_.resize(pairs_.size());
+    pair_torque_i_.resize(pairs_.size());
+    pair_torque_j_.resize(pairs_.size());
   }
   contact::PairGeometry g;
   for (std::size_t i = 0; i < n_local; ++i) {
@@ -430,6 +432,10 @@ void Simulation::pair_forces() {
       auto& hist = pairs_.history[static_cast<std::size_t>(k)];
       if (r2 >= rsum * rsum) {
         hist = contact::ContactHistory{};
+        if constexpr (Deterministic) {
+          const auto ku = static_cast<std::size_t>(k);
+          pair_force_[ku] = pair_torque_i_[ku] = pair_torque_j_[ku] = Vec3::Zero();
+        }
         continue;
       }
       const double dist = std::sqrt(r2);
@@ -463,20 +469,9 @@ void Simulation::pair_forces() {
   if constexpr (Deterministic) {
     for (std::size_t i = 0; i < n_local; ++i) {
       for (Index e = gather_offset_[i]; e < gather_offset_[i + 1]; ++e) {
-        const Index entry = gather_entry_[static_cast<std::size_t>(e)];
-        const auto k = static_cast<std::size_t>(entry >= 0 ? entry : ~entry);
-        // The partner of i in this entry, to tell whether i is the pair's smaller id.
-        const GlobalId partner = entry >= 0 ? p_.gid[static_cast<std::size_t>(pairs_.partner[k])] : GlobalId{-1};
-        bool i_is_first;
-        if (entry >= 0) {
-          i_is_first = p_.gid[i] < partner;
-        } else {
-          // i is the list partner of the owner of k; find that owner's id via the offset table.
-          const auto owner = static_cast<std::size_t>(
-              std::upper_bound(pairs_.offset.begin(), pairs_.offset.end(), static_cast<Index>(k)) - pairs_.offset.begin() - 1);
-          i_is_first = p_.gid[i] < p_.gid[owner];
-        }
-        if (i_is_first) {
+        const std::int64_t code = gather_entry_[static_cast<std::size_t>(e)];
+        const auto k = static_cast<std::size_t>(code >> 1);
+        if ((code & 1) == 0) {
           p_.force[i] += pair_force_[k];
           p_.torque[i] += pair_torque_i_[k];
         } else {

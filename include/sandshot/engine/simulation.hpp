@@ -164,7 +164,8 @@ class Simulation {
   PhaseTimes times_;
   // Deterministic mode: per-pair contributions summed per particle in partner-id order.
   std::vector<Vec3> pair_force_, pair_torque_i_, pair_torque_j_;
-  std::vector<Index> gather_offset_, gather_entry_;  // per local particle: +k (as i) or ~k (as j), id-sorted
+  std::vector<Index> gather_offset_;         // per local particle, into gather_entry_
+  std::vector<std::int64_t> gather_entry_;  // 2 pair + (1 if the particle is the pair's "j"), partner-id order
 };
 
 }  // namespace sandshot::engine
