@@ -313,7 +313,7 @@ TEST(Checkpoint, CorruptDataFailsTheChecksum) {
     std::ofstream(bad, std::ios::binary) << bytes;
   }
   MPI_Barrier(MPI_COMM_WORLD);
-  if (saved.particles.n_local == 0 && n_ranks() == 1) GTEST_SKIP();
+  if (saved.particles.n_local == 0 && n_ranks() == 1) GTEST_SKIP() << "no particle on this single rank to corrupt";
   const std::string msg = error_of([&] { io::read_checkpoint(bad, cfg, MPI_COMM_WORLD); });
   // rank 0 searched for its own first particle's mass; some rank has particles on every run here
   EXPECT_NE(msg.find("checksum mismatch"), std::string::npos) << msg;
