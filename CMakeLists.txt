@@ -51,11 +51,16 @@ add_library(sandshot_lib
   src/cases/case_hooks.cpp
   src/cases/sources.cpp
   src/cases/probes.cpp
+  src/diagnose/observations.cpp
+  src/diagnose/analysis.cpp
+  src/diagnose/diagnose.cpp
 )
 target_include_directories(sandshot_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(sandshot_lib SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(sandshot_lib PUBLIC MPI::MPI_CXX Eigen3::Eigen yaml-cpp METIS::METIS fmt::fmt ${HDF5_C_LIBRARIES})
 target_compile_definitions(sandshot_lib PUBLIC SANDSHOT_VERSION="${PROJECT_VERSION}" ${HDF5_DEFINITIONS})
+# diagnose renders its plots with cases/tools/plot_diagnosis.py from the source tree.
+set_source_files_properties(src/diagnose/diagnose.cpp PROPERTIES COMPILE_DEFINITIONS SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 sandshot_set_warnings(sandshot_lib)
 
 add_executable(sandshot src/app/main.cpp)

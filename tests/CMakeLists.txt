@@ -10,6 +10,7 @@ add_executable(sandshot_unit_tests
   unit/test_config.cpp
   unit/test_lammps_data.cpp
   unit/test_contact_law.cpp
+  unit/test_diagnose_analysis.cpp
 )
 target_link_libraries(sandshot_unit_tests PRIVATE sandshot_lib GTest::gtest GTest::gtest_main)
 sandshot_set_warnings(sandshot_unit_tests)
@@ -91,11 +92,11 @@ foreach(pair "2;3" "3;1")
   set_tests_properties(checkpoint_xrank_${_from}to${_to}_read PROPERTIES LABELS checkpoint TIMEOUT 120
                        ENVIRONMENT "${_ckpt_env};SANDSHOT_XRANK_DIR=${_dir}" FIXTURES_REQUIRED ckpt_xrank_${_from}_${_to})
 endforeach()
-foreach(script test_signals test_sigkill test_xdmf)
+foreach(script test_signals test_sigkill test_xdmf test_paraview)
   add_test(NAME checkpoint_${script}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/${script}.sh $<TARGET_FILE:sandshot> ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/checkpoint_${script})
-  set_tests_properties(checkpoint_${script} PROPERTIES LABELS checkpoint TIMEOUT 90 ENVIRONMENT "${_ckpt_env}")
+  set_tests_properties(checkpoint_${script} PROPERTIES LABELS checkpoint TIMEOUT 90 ENVIRONMENT "${_ckpt_env}" SKIP_RETURN_CODE 77)
 endforeach()
 
 # Cases (tests/cases): the sand-pile case files, sources, probes and stop criteria; the small 2-D

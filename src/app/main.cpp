@@ -1,4 +1,5 @@
 // The sandshot executable: subcommands per the command-line contract (shared DESIGN.md).
+#include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/engine/run.hpp>
 #include <sandshot/io/config.hpp>
 
@@ -47,6 +48,36 @@ int main(int argc, char** argv) {
   check->add_option("case", case_file, "case file (YAML)")->required()->check(CLI::ExistingFile);
   check->add_option("--set", sets, "override a case key: key.path=value (repeatable)");
 
+  sandshot::diagnose::ObserveOptions obs_opt;
+  auto* observe = app.add_subcommand("observe", "run a case as an ensemble and write its observables, with measurement noise, as an observations file");
+  observe->add_option("case", obs_opt.case_file, "case file (YAML)")->required()->check(CLI::ExistingFile);
+  observe->add_option("--set", obs_opt.sets, "override a case key (e.g. switch an effect on): key.path=value (repeatable)");
+  observe->add_option("--seeds", obs_opt.seeds, "ensemble members averaged into the observed values (default 3)");
+  observe->add_option("--seed-base", obs_opt.seed_base, "first seed of the ensemble (default 500000)");
+  observe->add_option("--noise", obs_opt.noise, "measurement noise sd per unit, e.g. s=0.005,m=0.002,1=0.02 or rel=0.02");
+  observe->add_option("--noise-seed", obs_opt.noise_seed, "seed of the measurement noise (default 1)");
+  observe->add_option("--observables", obs_opt.observables, "names to write (default: times, lengths, profiles and series)")->delimiter(',');
+  observe->add_option("--ranks-per-run", obs_opt.ranks_per_run, "MPI ranks per simulation (default 1: one run per rank)");
+  observe->add_option("--out", obs_opt.out_file, "observations file to write (YAML)")->required();
+
+  sandshot::diagnose::DiagnoseOptions dia;
+  auto* diag = app.add_subcommand("diagnose", "where the sim-to-real gap lies, which effect explains it, how far it shrinks");
+  diag->add_option("--case", dia.case_file, "case file (YAML)")->required()->check(CLI::ExistingFile);
+  diag->add_option("--observed", dia.observed_file, "observations file (YAML)")->required()->check(CLI::ExistingFile);
+  diag->add_option("--catalogue", dia.catalogue_file, "effects catalogue (default: effects.yaml beside the case)");
+  diag->add_option("--effects", dia.effects, "effects of the catalogue to try (default: all)")->delimiter(',');
+  diag->add_option("--calibration", dia.calibration, "observations that calibrate (default: every other one)")->delimiter(',');
+  diag->add_option("--set", dia.sets, "override a case key in every run: key.path=value (repeatable)");
+  diag->add_option("--ensemble", dia.ensemble, "base-model seeds (default 4)");
+  diag->add_option("--design", dia.design, "parameter values per effect besides off (default 3)");
+  diag->add_option("--repeats", dia.repeats, "seeds per parameter value (default 2)");
+  diag->add_option("--seed-base", dia.seed_base, "first seed (default 1000)");
+  diag->add_option("--alpha", dia.alpha, "significance level (default 0.01)");
+  diag->add_option("--verify", dia.verify, "re-run this many best effects at their fitted values (default 2)");
+  diag->add_flag("!--no-pairs", dia.pairs, "do not try the best two effects together");
+  diag->add_option("--ranks-per-run", dia.ranks_per_run, "MPI ranks per simulation (default 1: one run per rank)");
+  diag->add_option("--out", dia.out_dir, "output folder (diagnosis.json, report.md, plots, runs/)")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -55,8 +86,13 @@ int main(int argc, char** argv) {
     return status;
   }
   try {
-    const auto config = sandshot::io::load_case(case_file, parse_overrides(sets));
-    if (*run) {
+    if (*observe) {
+      sandshot::diagnose::observe(obs_opt, MPI_COMM_WORLD);
+    } else if (*diag) {
+      const std::string kind = sandshot::diagnose::diagnose(dia, MPI_COMM_WORLD);
+      if (rank == 0) std::printf("verdict: %s (%s/diagnosis.json, %s/report.md)\n", kind.c_str(), dia.out_dir.c_str(), dia.out_dir.c_str());
+    } else if (*run) {
+      const auto config = sandshot::io::load_case(case_file, parse_overrides(sets));
       sandshot::engine::RunOptions opt;
       opt.out_dir = out_dir;
       opt.quiet = quiet;
@@ -66,6 +102,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "sandshot: stopped by signal after writing checkpoint %s; continue with --restart latest\n",
                      summary.last_checkpoint.c_str());
     } else if (*check) {
+      const auto config = sandshot::io::load_case(case_file, parse_overrides(sets));
       const std::string text = sandshot::engine::describe_case(config, MPI_COMM_WORLD);
       if (rank == 0) std::cout << text;
     }

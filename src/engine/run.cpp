@@ -110,7 +110,15 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
   StopSignals stop_signals;
   RunSummary summary;
   std::unique_ptr<io::SnapshotSeries> snapshots;
-  if (out.snapshot_every > 0) snapshots = std::make_unique<io::SnapshotSeries>(options.out_dir, comm, restart_file.empty() ? -1 : start_step);
+  if (out.snapshot_every > 0) {
+    snapshots = std::make_unique<io::SnapshotSeries>(options.out_dir, comm, restart_file.empty() ? -1 : start_step);
+    io::WallGeometry wg;
+    for (const auto& w : config.walls) wg.walls.push_back(w.wall);
+    wg.lo = config.domain.lo;
+    wg.hi = config.domain.hi;
+    wg.dimension = config.dimension;
+    snapshots->set_walls(std::move(wg));
+  }
   double last_ckpt_wall = now();
   auto write_checkpoint = [&](const char* why) {
     const double t0 = now();

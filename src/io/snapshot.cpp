@@ -47,9 +47,86 @@ void data_item(std::ostringstream& o, const SnapshotEntry& e, const char* datase
     << dataset << "</DataItem>\n";
 }
 
+void walls_xdmf(std::ostringstream& o, const WallMesh& m) {
+  const auto points = [&](const std::vector<std::size_t>& used) {
+    o << "          <Geometry GeometryType=\"XYZ\">\n            <DataItem Dimensions=\"" << used.size()
+      << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">";
+    for (std::size_t k : used) o << ' ' << m.points[k].x() << ' ' << m.points[k].y() << ' ' << m.points[k].z();
+    o << "</DataItem>\n          </Geometry>\n";
+  };
+  // Each sub-grid gets its own point list (its connectivity renumbered), as XDMF grids do not share points.
+  const auto grid = [&](const char* name, const char* topology, std::size_t per, const auto& cells) {
+    if (cells.empty()) return;
+    std::vector<std::size_t> used, index(m.points.size(), static_cast<std::size_t>(-1));
+    for (const auto& c : cells)
+      for (std::size_t k : c)
+        if (index[k] == static_cast<std::size_t>(-1)) index[k] = used.size(), used.push_back(k);
+    o << "        <Grid Name=\"" << name << "\" GridType=\"Uniform\">\n          <Topology TopologyType=\"" << topology
+      << "\" NumberOfElements=\"" << cells.size() << "\" NodesPerElement=\"" << per << "\">\n            <DataItem Dimensions=\""
+      << cells.size() << ' ' << per << "\" NumberType=\"Int\" Format=\"XML\">";
+    for (const auto& c : cells)
+      for (std::size_t k : c) o << ' ' << index[k];
+    o << "</DataItem>\n          </Topology>\n";
+    points(used);
+    o << "        </Grid>\n";
+  };
+  grid("wall-segments", "Polyline", 2, m.segments);
+  grid("wall-faces", "Triangle", 3, m.triangles);
+}
+
 }  // namespace
 
-std::string xdmf_text(const std::vector<SnapshotEntry>& entries) {
+WallMesh wall_mesh(const std::vector<geometry::Wall>& walls, double time, const Vec3& lo, const Vec3& hi, int dimension) {
+  WallMesh m;
+  const auto add = [&](const Vec3& p) {
+    m.points.push_back(p);
+    return m.points.size() - 1;
+  };
+  const Vec3 centre = 0.5 * (lo + hi);
+  const double half = 0.5 * (hi - lo).norm();
+  for (const auto& w : walls) {
+    if (!w.active(time)) continue;
+    const Vec3 d = w.displacement(time);
+    for (const auto& p : w.primitives) {
+      switch (p.kind) {
+        case geometry::PrimitiveKind::segment:
+          m.segments.push_back({add(p.vertices[0] + d), add(p.vertices[1] + d)});
+          break;
+        case geometry::PrimitiveKind::triangle:
+        case geometry::PrimitiveKind::polygon: {
+          const std::size_t first = add(p.vertices[0] + d);
+          std::size_t prev = add(p.vertices[1] + d);
+          for (std::size_t k = 2; k < p.vertices.size(); ++k) {
+            const std::size_t next = add(p.vertices[k] + d);
+            m.triangles.push_back({first, prev, next});
+            prev = next;
+          }
+          break;
+        }
+        case geometry::PrimitiveKind::plane: {
+          // The plane's point nearest the domain centre, and two directions in the plane.
+          const Vec3 n = p.normal;
+          const Vec3 q = centre - (centre - (p.vertices[0] + d)).dot(n) * n;
+          if (dimension == 2) {
+            const Vec3 t(-n.y(), n.x(), 0.0);
+            m.segments.push_back({add(q - half * t), add(q + half * t)});
+          } else {
+            const Vec3 a = (std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(n).normalized();
+            const Vec3 b = n.cross(a);
+            const std::size_t c0 = add(q - half * a - half * b), c1 = add(q + half * a - half * b),
+                              c2 = add(q + half * a + half * b), c3 = add(q - half * a + half * b);
+            m.triangles.push_back({c0, c1, c2});
+            m.triangles.push_back({c0, c2, c3});
+          }
+          break;
+        }
+      }
+    }
+  }
+  return m;
+}
+
+std::string xdmf_text(const std::vector<SnapshotEntry>& entries, const WallGeometry* walls) {
   std::ostringstream o;
   o.precision(17);
   o << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"3.0\">\n  <Domain>\n"
@@ -77,7 +154,18 @@ std::string xdmf_text(const std::vector<SnapshotEntry>& entries) {
     }
     o << "      </Grid>\n";
   }
-  o << "    </Grid>\n  </Domain>\n</Xdmf>\n";
+  o << "    </Grid>\n";
+  if (walls && !walls->walls.empty()) {
+    o << "    <Grid Name=\"walls\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    for (const auto& e : entries) {
+      o << "      <Grid Name=\"walls-step-" << e.step << "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
+        << "        <Time Value=\"" << e.time << "\"/>\n";
+      walls_xdmf(o, wall_mesh(walls->walls, e.time, walls->lo, walls->hi, walls->dimension));
+      o << "      </Grid>\n";
+    }
+    o << "    </Grid>\n";
+  }
+  o << "  </Domain>\n</Xdmf>\n";
   return o.str();
 }
 
@@ -122,7 +210,7 @@ void SnapshotSeries::write_xdmf() const {
   const fs::path tmp = final_path.string() + ".tmp";
   {
     std::ofstream f(tmp);
-    f << xdmf_text(entries_);
+    f << xdmf_text(entries_, &walls_);
   }
   std::error_code ec;
   fs::rename(tmp, final_path, ec);

@@ -1,4 +1,6 @@
-"""Check OUT/snapshots.xdmf against the snapshot .h5 files: usage check_xdmf.py OUT EXPECTED_STEPS."""
+"""Check OUT/snapshots.xdmf against the snapshot .h5 files and its wall collection against the case
+tests/checkpoint/ckpt_case.yaml (a 2-D box, a piston plane at x = 0.0045 + 0.3 t, a gate plane removed
+at t = 0.0004): usage check_xdmf.py OUT EXPECTED_STEPS."""
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -34,4 +36,29 @@ for g in grids:
             if name == "rank":
                 assert set(f[dataset][:]) <= {0, 1}
 assert times == sorted(times) and len(set(times)) == len(times), times
-print(f"PASS: {len(grids)} snapshots, {n} particles")
+
+# Walls: one spatial collection per snapshot, at the same times, with inline segment data.
+walls = [g for g in root.findall("Domain/Grid") if g.get("Name") == "walls"]
+assert len(walls) == 1, "no walls collection"
+steps = walls[0].findall("Grid")
+assert len(steps) == expected, (len(steps), expected)
+for g, t in zip(steps, times):
+    assert abs(float(g.find("Time").get("Value")) - t) <= 1e-12 * max(1.0, t)
+    seg = [s for s in g.findall("Grid") if s.get("Name") == "wall-segments"]
+    assert len(seg) == 1, "no wall segments"
+    topo = seg[0].find("Topology")
+    assert topo.get("TopologyType") == "Polyline" and topo.get("NodesPerElement") == "2"
+    ne = int(topo.get("NumberOfElements"))
+    conn = [int(v) for v in topo.find("DataItem").text.split()]
+    pts = [float(v) for v in seg[0].find("Geometry/DataItem").text.split()]
+    npts = int(seg[0].find("Geometry/DataItem").get("Dimensions").split()[0])
+    assert len(conn) == 2 * ne and len(pts) == 3 * npts and max(conn) < npts and min(conn) >= 0
+    # 4 box sides + piston + gate while it exists
+    want = 6 if t < 0.0004 else 5
+    assert ne == want, f"t = {t}: {ne} wall segments, expected {want}"
+    xyz = [pts[3 * k: 3 * k + 3] for k in range(npts)]
+    piston_x = 0.0045 + 0.3 * t
+    vertical = [(xyz[conn[2 * e]], xyz[conn[2 * e + 1]]) for e in range(ne)
+                if abs(xyz[conn[2 * e]][0] - xyz[conn[2 * e + 1]][0]) < 1e-15]
+    assert any(abs(a[0] - piston_x) < 1e-12 for a, _ in vertical), f"t = {t}: no piston segment at x = {piston_x}"
+print(f"PASS: {len(grids)} snapshots, {n} particles, walls at every snapshot (piston moving, gate removed at 0.4 ms)")

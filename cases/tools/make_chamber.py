@@ -1,0 +1,229 @@
+#!/usr/bin/python3
+"""Writes the DISAMATIC chamber cases (seed paper Section 5) from one parametrised reconstruction.
+
+The paper gives the chamber section (0.48 m wide, 0.50 m high), the sand slot (0.04 m, centred at the
+top) and "three ribs on the fixed pattern plate (right-hand wall) forming four cavities"; it gives no
+rib, cavity or vent dimensions and only t8 per pressure. Everything marked CHOICE below is our
+reconstruction, documented in cases/README.md "DISAMATIC chamber"; change it here and re-run:
+
+    /usr/bin/python3 cases/tools/make_chamber.py            # rewrites cases/disamatic/*.yaml
+
+Inlet knots (Section 5.3): v_i = A_i / (dt_i W_s) from the filled areas A_1..A_4 and the intervals
+(t2, t4 - t2, t6 - t4, t8 - t6). The text gives only t8, so we use mass balance over the whole shot,
+phi_in v W_s t8 = phi_bed A_total, and split t2, t4, t6 in proportion to the cumulative areas (a
+constant volumetric rate: the only assumption that uses no unreported time). The knots are written
+into each case as `speed: {times, values}` so measured t2, t4, t6 can replace them.
+"""
+import math
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+OUT = os.path.join(os.path.dirname(HERE), "disamatic")
+
+PHI_IN = math.pi / (2 * math.sqrt(3))   # hexagonal packing of the incoming stream (the paper, Section 5.3)
+PHI_BED = 0.82                          # CHOICE: solid fraction of the deposited 2-D bed (random disc packing ~0.82;
+                                        # measured in our runs, cases/README.md)
+G = 9.82
+T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}  # Section 5.1, measured
+
+
+def geometry(scale, slot_width=None, R=0.001):
+    """The reconstructed chamber at `scale` (1 = the paper's size). Lengths in m, x to the right, y up.
+    A scaled-down chamber may keep a wider slot (`slot_width`) so that it stays several grains wide."""
+    W, H, Ws = 0.48 * scale, 0.50 * scale, slot_width or 0.04 * scale
+    rib_len, rib_thick = 0.06 * scale, 0.02 * scale           # CHOICE: ribs 60 mm deep, 20 mm thick
+    rib_bottoms = [0.10 * scale, 0.20 * scale, 0.30 * scale]  # CHOICE: cavities 1-3 100/80/80 mm high, cavity 4 180 mm
+    neck = max(0.03 * scale, 8 * R)                           # CHOICE: slot neck above the chamber roof (inlet lives here)
+    box = 0.01                                                # the paper's 10 mm x 10 mm probe boxes (not scaled)
+    x0 = (W - Ws) / 2
+    return dict(R=R, W=W, H=H, Ws=Ws, x0=x0, x1=x0 + Ws, rib_len=rib_len, rib_thick=rib_thick, rib_bottoms=rib_bottoms,
+                neck=neck, box=box, tip=W - rib_len)
+
+
+def areas(g):
+    """A_1..A_4: the chamber area below the rib corners (t2, t4, t6) and the rest up to the roof (t8)."""
+    W, H = g["W"], g["H"]
+    levels = g["rib_bottoms"] + [H]
+    rib_area = g["rib_len"] * g["rib_thick"]
+    out, prev = [], 0.0
+    for k, y in enumerate(levels):
+        ribs_below = sum(1 for b in g["rib_bottoms"] if b + g["rib_thick"] <= y)
+        ribs_before = sum(1 for b in g["rib_bottoms"] if b + g["rib_thick"] <= prev) if k else 0
+        out.append(W * (y - prev) - rib_area * (ribs_below - ribs_before))
+        prev = y
+    return out
+
+
+def knots(g, t8):
+    A = areas(g)
+    total = sum(A)
+    v = PHI_BED * total / (PHI_IN * g["Ws"] * t8)
+    cum = [sum(A[: k + 1]) for k in range(3)]
+    times = [0.0] + [t8 * c / total for c in cum]
+    return times, [v] * 4, A
+
+
+def fast_youngs_modulus(R, rho, v_max, overlap=0.05, nu=0.3):
+    """E that keeps the largest Hertz overlap of two equal 2-D discs (the engine's mass 2 pi rho R^3) at
+    `overlap` R when they meet head-on at v_max: delta^(5/2) = 15 m* v^2 / (16 E* sqrt(R*))."""
+    m = 2 * math.pi * rho * R ** 3
+    m_eff, R_eff, delta = m / 2, R / 2, overlap * R
+    E_eff = 15 * m_eff * v_max ** 2 / (16 * math.sqrt(R_eff) * delta ** 2.5)
+    return E_eff * 2 * (1 - nu ** 2)
+
+
+def polyline(name, pts, closed=False):
+    p = ", ".join(f"[{x:.5g}, {y:.5g}]" for x, y in pts)
+    c = ", closed: true" if closed else ""
+    return f"  - {{type: polyline, name: {name}, material: steel{c}, points: [{p}]}}\n"
+
+
+def walls_2d(g):
+    W, H, x0, x1, n = g["W"], g["H"], g["x0"], g["x1"], g["neck"]
+    s = polyline("chamber", [(x0, H), (0, H), (0, 0), (W, 0), (W, H), (x1, H)])
+    s += polyline("slot_left", [(x0, H), (x0, H + n)]) + polyline("slot_right", [(x1, H), (x1, H + n)])
+    for k, b in enumerate(g["rib_bottoms"]):
+        t = b + g["rib_thick"]
+        s += polyline(f"rib{k + 1}", [(g["tip"], b), (W, b), (W, t), (g["tip"], t)], closed=True)
+    return s
+
+
+def regions(g):
+    """Probe regions: cavities (t1, t3, t5, t7), 10 x 10 mm corner boxes just outside each rib's lower
+    tip corner (t2, t4, t6), the top band (t8) and the whole chamber."""
+    W, H, tip, box = g["W"], g["H"], g["tip"], g["box"]
+    bottoms, th = g["rib_bottoms"], g["rib_thick"]
+    r = {}
+    lows = [0.0] + [b + th for b in bottoms]
+    highs = bottoms + [H]
+    for k in range(4):
+        r[f"cavity{k + 1}"] = ([tip, lows[k]], [W, highs[k]])
+    for k, b in enumerate(bottoms):
+        r[f"corner{k + 1}"] = ([tip - box, b - box], [tip, b])
+    band = max(0.04 * H, 6 * g["R"])  # CHOICE: t8 = this band under the roof (20 mm at full scale) 80 % full
+    r["top_band"] = ([0.0, H - band], [W, H])
+    r["chamber"] = ([0.0, 0.0], [W, H])
+    return r
+
+
+def vec(v):
+    return "[" + ", ".join(f"{x:.5g}" for x in v) + "]"
+
+
+def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_comment, collision_steps=20,
+              v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None):
+    g = geometry(scale, slot_width, R)
+    times, values, A = knots(g, t8)
+    rho = 1720.0
+    if v_max is None:
+        v_max = max(values) + math.sqrt(2 * G * g["H"]) + 1.0
+    reg = regions(g)
+    lines = []
+    lines.append(f"# {title}\n")
+    lines.append("# Generated by cases/tools/make_chamber.py (edit that, not this file). The chamber is a RECONSTRUCTION:\n")
+    lines.append("# the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on\n")
+    lines.append("# the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).\n")
+    lines.append(f"# Scale {scale:g} of the paper's chamber: W = {g['W']:.4g} m, H = {g['H']:.4g} m, slot {g['Ws']:.4g} m at "
+                 f"x = {g['x0']:.4g}..{g['x1']:.4g}; ribs {g['rib_len']:.4g} m deep, {g['rib_thick']:.4g} m thick, bottoms at "
+                 f"{', '.join(f'{b:.4g}' for b in g['rib_bottoms'])} m.\n")
+    lines.append(f"# Inlet ({pressure}): mass balance phi_in v W_s t8 = phi_bed A with t8 = {t8:.4g} s, phi_in = {PHI_IN:.4f}, "
+                 f"phi_bed = {PHI_BED}, areas A1..A4 = {', '.join(f'{a:.5g}' for a in A)} m^2 -> v = {values[0]:.4g} m/s.\n")
+    for c in extra_comment:
+        lines.append(f"# {c}\n")
+    lines.append("dimension: 2\n")
+    lines.append(f"domain: {{lo: [{-0.01 * scale:.4g}, {-0.01 * scale:.4g}], hi: [{g['W'] + 0.01 * scale:.4g}, {g['H'] + g['neck'] + 0.01 * scale:.4g}]}}\n")
+    lines.append(f"time: {{end: {end:.4g}, dt: auto, max_impact_speed: {v_max:.3g}, collision_steps: {collision_steps}}}\n")
+    lines.append("gravity: [0, -9.82]\n")
+    lines.append(f"seed: {seed}\n")
+    lines.append("materials:\n")
+    lines.append(f"  sand: {{youngs_modulus: {E:.4g}, poisson_ratio: 0.3, density: {rho:g}}}\n")
+    lines.append("  steel: {youngs_modulus: 2.0e11, poisson_ratio: 0.3, density: 7500}\n")
+    lines.append("contact: {limit_force: repulsive, tension: clipped}\n")
+    lines.append("interactions:\n")
+    lines.append(f"  - {{materials: [sand, sand], restitution: 0.01, friction: {mu_s:g}, rolling_friction: 0.3, cohesion_energy: {W_pp:.4g}}}\n")
+    lines.append("  - {materials: [sand, steel], restitution: 0.01, friction: 0.35}\n")
+    lines.append("walls:\n")
+    lines.append(walls_2d(g))
+    y_in = g["H"] + 0.5 * g["neck"]
+    lines.append("sources:\n")
+    lines.append("  - type: slot\n    name: shot\n    material: sand\n")
+    lines.append(f"    radius: {R:.4g}\n")
+    lines.append(f"    from: [{g['x0'] + R * 1.05:.5g}, {y_in:.5g}]\n    to: [{g['x1'] - R * 1.05:.5g}, {y_in:.5g}]\n")
+    lines.append("    direction: [0, -1]\n")
+    lines.append(f"    speed: {{times: {vec(times)}, values: {vec(values)}}}\n")
+    lines.append(f"    packing_fraction: {PHI_IN:.4f}\n")
+    lines.append("    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}\n")
+    lines.append(f"    end: {end:.4g}\n    seed: {seed}\n")
+    lines.append("probes:\n  regions:\n")
+    for k, (lo, hi) in reg.items():
+        lines.append(f"    {k}: {{lo: {vec(lo)}, hi: {vec(hi)}}}\n")
+    lines.append("  filling:\n")
+    lines.append(f"    sample_every: {max(0.005, end / 200):.3g}\n    packing_reference: {PHI_BED}\n    robust_fraction: 0.10\n")
+    lines.append("    events:\n")
+    ev = [("t1", "cavity1"), ("t2", "corner1"), ("t3", "cavity2"), ("t4", "corner2"), ("t5", "cavity3"),
+          ("t6", "corner3"), ("t7", "cavity4")]
+    for e, r in ev:
+        lines.append(f"      {e}: {{region: {r}}}\n")
+    lines.append("      t8: {region: top_band, fill_fraction: 0.8}\n")
+    lines.append("  flow_front:\n    at: [t2, t4, t6]\n")
+    lines.append(f"    x_range: [0.0, {g['W']:.4g}]\n    bin_width: {max(0.02 * scale, 4 * R):.4g}\n"
+                 f"    cell_height: {max(0.01 * scale, 2.5 * R):.4g}\n    solid_fraction: 0.3\n    floor: 0.0\n")
+    lines.append("stop:\n  after_event: {event: t8, delay: 0.02}\n")
+    lines.append(f"neighbor: {{max_radius: {R:.4g}}}\n")
+    lines.append(f"output: {{thermo_every: {thermo_every}, final_state: true")
+    if snapshot_every:
+        lines.append(f", snapshot_every: {snapshot_every}")
+    lines.append("}\n")
+    return "".join(lines)
+
+
+def main():
+    R_paper, E_paper, W2d = 0.001, 1.7e10, 0.5
+    written = []
+    for p, t8 in T8.items():
+        # Paper preset: Tables 2-3 (R = 1 mm, E = 17 GPa); the time step from the engine's limits.
+        txt = case_text(f"chamber_2d_{p}", f"DISAMATIC sand shot, 2-D, {p}, PAPER preset (Tables 2-3: R = 1 mm, E = 17 GPa)",
+                        1.0, R_paper, E_paper, W2d, 0.5, t8, p, t8 + 0.15,
+                        ["Expensive: ~60k discs and ~2M steps (cost table in cases/README.md); run it as a jobscript."])
+        written.append((f"chamber_2d_{p}.yaml", txt))
+        # Fast preset: coarser discs (R = 2.5 mm) and a reduced E bounded by the 5 % overlap rule; cohesion
+        # scaled to keep the granular Bond number (pull-off / weight ~ W R / R^3): W = 0.5 (R / 1 mm)^2.
+        R = 0.0025
+        g = geometry(1.0, None, R)
+        v = knots(g, t8)[1][0]
+        v_max = v + math.sqrt(2 * G * g["H"]) + 1.0
+        E = fast_youngs_modulus(R, 1720.0, v_max)
+        txt = case_text(f"chamber_2d_fast_{p}", f"DISAMATIC sand shot, 2-D, {p}, FAST preset (R = 2.5 mm, E = {E:.3g} Pa)", 1.0, R,
+                        float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8, p, t8 + 0.15,
+                        [f"FAST: E sized for a 5 % overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
+                         f"W_pp = 0.5 (R / 1 mm)^2 = {W2d * (R / R_paper) ** 2:.4g} J/m^2 keeps the Bond number of the paper's grains."],
+                        v_max=v_max, thermo_every=20000)
+        written.append((f"chamber_2d_fast_{p}.yaml", txt))
+    # The quarter-scale study case (CI tests and the diagnosis study): 0.12 x 0.125 m, R = 2 mm, a slow
+    # inlet (3 m/s), so one shot is ~10 s of one core.
+    R, scale, v_in, slot = 0.002, 0.25, 3.0, 0.02
+    g = geometry(scale, slot, R)
+    A = sum(areas(g))
+    t8_mini = PHI_BED * A / (PHI_IN * g["Ws"] * v_in)
+    v_max = v_in + math.sqrt(2 * G * g["H"]) + 1.0
+    E = fast_youngs_modulus(R, 1720.0, v_max)
+    txt = case_text("chamber_2d_mini", "Quarter-scale DISAMATIC chamber with a 20 mm slot, 2-D (CI tests and the diagnosis study)", scale, R,
+                    float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_mini, f"{v_in} m/s inlet", t8_mini + 0.12,
+                    [f"A study variant, not a paper preset: quarter scale, R = 2 mm, inlet {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
+                     f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling)."],
+                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot)
+    written.append(("chamber_2d_mini.yaml", txt))
+    os.makedirs(OUT, exist_ok=True)
+    for fname, txt in written:
+        with open(os.path.join(OUT, fname), "w") as f:
+            f.write(txt)
+        print("wrote", os.path.join("cases/disamatic", fname))
+    print("knots (constant-rate split), 2-D full scale:")
+    for p, t8 in T8.items():
+        times, values, A = knots(geometry(1.0), t8)
+        print(f"  {p}: t8 = {t8} s, t2/t4/t6 = {', '.join(f'{t:.3f}' for t in times[1:])} s, v = {values[0]:.3f} m/s")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

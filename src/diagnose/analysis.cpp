@@ -1,0 +1,352 @@
+#include <sandshot/diagnose/analysis.hpp>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+
+namespace sandshot::diagnose {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Regularised upper incomplete gamma Q(a, x) (series below a + 1, Lentz continued fraction above).
+double gamma_q(double a, double x) {
+  if (x <= 0) return 1.0;
+  const double gln = std::lgamma(a);
+  if (x < a + 1) {
+    double sum = 1.0 / a, term = sum, ap = a;
+    for (int n = 0; n < 1000; ++n) {
+      ap += 1;
+      term *= x / ap;
+      sum += term;
+      if (std::abs(term) < std::abs(sum) * 1e-15) break;
+    }
+    return 1.0 - sum * std::exp(-x + a * std::log(x) - gln);
+  }
+  const double tiny = 1e-300;
+  double b = x + 1 - a, c = 1 / tiny, d = 1 / b, h = d;
+  for (int i = 1; i < 1000; ++i) {
+    const double an = -i * (i - a);
+    b += 2;
+    d = an * d + b;
+    if (std::abs(d) < tiny) d = tiny;
+    c = b + an / c;
+    if (std::abs(c) < tiny) c = tiny;
+    d = 1 / d;
+    const double del = d * c;
+    h *= del;
+    if (std::abs(del - 1) < 1e-15) break;
+  }
+  return std::exp(-x + a * std::log(x) - gln) * h;
+}
+
+double floor_of(const std::vector<double>& f, std::size_t i) { return i < f.size() ? f[i] : 0.0; }
+
+Gap make_gap(const Component& c, double sim, double sim_var, double floor) {
+  Gap g;
+  g.simulated = sim;
+  g.sigma = std::sqrt(c.uncertainty * c.uncertainty + std::max(0.0, sim_var) + floor * floor);
+  g.valid = std::isfinite(sim) && std::isfinite(c.value) && g.sigma > 0;
+  g.z = g.valid ? (sim - c.value) / g.sigma : kNaN;
+  return g;
+}
+
+// The Delta chi2 = 1 half-width of a sampled chi2 curve around its minimum index.
+double half_width(const std::vector<double>& theta, const std::vector<double>& chi2, std::size_t best) {
+  const double target = chi2[best] + 1.0;
+  const auto cross = [&](long step) {
+    long j = static_cast<long>(best);
+    while (j + step >= 0 && j + step < static_cast<long>(theta.size()) && chi2[static_cast<std::size_t>(j)] < target) j += step;
+    const auto ju = static_cast<std::size_t>(j);
+    if (chi2[ju] < target) return theta[ju];  // the prior edge
+    const auto jp = static_cast<std::size_t>(j - step);
+    const double w = (target - chi2[jp]) / (chi2[ju] - chi2[jp]);
+    return theta[jp] + w * (theta[ju] - theta[jp]);
+  };
+  return 0.5 * (cross(+1) - cross(-1));
+}
+}  // namespace
+
+EnsembleStats ensemble_stats(const std::vector<std::vector<double>>& runs) {
+  EnsembleStats s;
+  const std::size_t n = runs.empty() ? 0 : runs[0].size();
+  s.mean.assign(n, kNaN);
+  s.sd.assign(n, kNaN);
+  s.n.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    double sum = 0;
+    int k = 0;
+    for (const auto& r : runs)
+      if (std::isfinite(r[i])) sum += r[i], ++k;
+    s.n[i] = k;
+    if (k == 0) continue;
+    s.mean[i] = sum / k;
+    double ss = 0;
+    for (const auto& r : runs)
+      if (std::isfinite(r[i])) ss += (r[i] - s.mean[i]) * (r[i] - s.mean[i]);
+    s.sd[i] = k > 1 ? std::sqrt(ss / (k - 1)) : 0.0;
+  }
+  return s;
+}
+
+double chi2_survival(double chi2, int dof) {
+  if (dof <= 0) return 1.0;
+  return gamma_q(0.5 * dof, 0.5 * chi2);
+}
+
+std::vector<Gap> gaps(const std::vector<Component>& comps, const EnsembleStats& sim, const std::vector<double>& sd_floor) {
+  std::vector<Gap> out;
+  for (std::size_t i = 0; i < comps.size(); ++i) {
+    const double var = sim.n[i] > 0 ? sim.sd[i] * sim.sd[i] / sim.n[i] : 0.0;
+    out.push_back(make_gap(comps[i], sim.mean[i], var, floor_of(sd_floor, i)));
+  }
+  return out;
+}
+
+double chi2_of(const std::vector<Gap>& g, const std::vector<char>& mask, int* dof) {
+  double chi2 = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (g[i].valid && (mask.empty() || mask[i])) chi2 += g[i].z * g[i].z, ++n;
+  if (dof) *dof = n;
+  return chi2;
+}
+
+double rms_z(const std::vector<Gap>& g, const std::vector<char>& mask) {
+  int n = 0;
+  const double chi2 = chi2_of(g, mask, &n);
+  return n > 0 ? std::sqrt(chi2 / n) : kNaN;
+}
+
+double ResponseSurface::mean(std::size_t i, double theta) const {
+  const double t = (theta - lo) / (hi - lo);
+  const auto& c = coef[i];
+  return c[0] + c[1] * t + c[2] * t * t;
+}
+
+double ResponseSurface::mean_variance(std::size_t i, double theta) const {
+  const double t = (theta - lo) / (hi - lo);
+  const double b[3] = {1, t, t * t};
+  double v = 0;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) v += b[r] * cov[i][static_cast<std::size_t>(3 * r + c)] * b[c];
+  return v;
+}
+
+ResponseSurface fit_response_surface(const std::vector<DesignPoint>& points, double lo, double hi, std::size_t n_components) {
+  ResponseSurface rs;
+  rs.lo = lo;
+  rs.hi = hi;
+  rs.coef.assign(n_components, {kNaN, kNaN, kNaN});
+  rs.cov.assign(n_components, {});
+  rs.noise_sd.assign(n_components, 0.0);
+  rs.usable.assign(n_components, 0);
+  for (std::size_t i = 0; i < n_components; ++i) {
+    std::vector<double> t, m, w;
+    double ss = 0;
+    int dof = 0;
+    for (const auto& p : points) {
+      std::vector<double> v;
+      for (const auto& r : p.runs)
+        if (std::isfinite(r[i])) v.push_back(r[i]);
+      if (v.empty()) continue;
+      double mean = 0;
+      for (double x : v) mean += x;
+      mean /= static_cast<double>(v.size());
+      for (double x : v) ss += (x - mean) * (x - mean);
+      dof += static_cast<int>(v.size()) - 1;
+      t.push_back((p.theta - lo) / (hi - lo));
+      m.push_back(mean);
+      w.push_back(static_cast<double>(v.size()));
+    }
+    const std::size_t distinct = std::set<double>(t.begin(), t.end()).size();
+    if (distinct < 2) continue;
+    const int order = distinct >= 3 ? 3 : 2;  // quadratic where three thetas exist, else a line
+    const double noise = dof > 0 ? std::sqrt(ss / dof) : 0.0;
+    Eigen::MatrixXd X(static_cast<Eigen::Index>(t.size()), order);
+    Eigen::VectorXd y(static_cast<Eigen::Index>(t.size())), W(static_cast<Eigen::Index>(t.size()));
+    for (std::size_t k = 0; k < t.size(); ++k) {
+      const auto r = static_cast<Eigen::Index>(k);
+      for (int c = 0; c < order; ++c) X(r, c) = std::pow(t[k], c);
+      y(r) = m[k];
+      W(r) = w[k];
+    }
+    const Eigen::MatrixXd XtW = X.transpose() * W.asDiagonal();
+    const Eigen::MatrixXd A = XtW * X;
+    const Eigen::VectorXd beta = A.ldlt().solve(XtW * y);
+    // Coefficient covariance: noise^2 (X^T N X)^-1; where the points' means scatter about the fit more
+    // than the run noise explains (a shape the quadratic misses), that larger scatter is used.
+    double lack = 0;
+    const Eigen::VectorXd res = y - X * beta;
+    for (Eigen::Index k = 0; k < res.size(); ++k) lack += W(k) * res(k) * res(k);
+    const double lack_var = res.size() > order ? lack / static_cast<double>(res.size() - order) : 0.0;
+    const double var = std::max(noise * noise, lack_var);
+    const Eigen::MatrixXd C = A.inverse() * var;
+    for (int c = 0; c < 3; ++c) rs.coef[i][static_cast<std::size_t>(c)] = c < order ? beta(c) : 0.0;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rs.cov[i][static_cast<std::size_t>(3 * r + c)] = (r < order && c < order) ? C(r, c) : 0.0;
+    rs.noise_sd[i] = noise;
+    rs.usable[i] = 1;
+  }
+  return rs;
+}
+
+std::vector<char> calibration_mask(const std::vector<Component>& comps, const std::vector<std::string>& calibration_names) {
+  std::vector<char> mask(comps.size(), 0);
+  if (!calibration_names.empty()) {
+    const std::set<std::string> names(calibration_names.begin(), calibration_names.end());
+    for (std::size_t i = 0; i < comps.size(); ++i) mask[i] = names.count(comps[i].observation) ? 1 : 0;
+    return mask;
+  }
+  // Whole observations alternate (even -> calibration), so a held-out profile or series is held out
+  // entirely; a file with a single observation alternates its points instead.
+  std::vector<std::string> order;
+  for (const auto& c : comps)
+    if (order.empty() || order.back() != c.observation) order.push_back(c.observation);
+  if (order.size() >= 2) {
+    for (std::size_t i = 0; i < comps.size(); ++i) {
+      const auto pos = std::find(order.begin(), order.end(), comps[i].observation) - order.begin();
+      mask[i] = pos % 2 == 0 ? 1 : 0;
+    }
+  } else {
+    for (std::size_t i = 0; i < comps.size(); ++i) mask[i] = i % 2 == 0 ? 1 : 0;
+  }
+  return mask;
+}
+
+EffectFit fit_effect(const ResponseSurface& rs, const std::vector<Component>& comps, const std::vector<char>& calibration,
+                     const std::vector<double>& sd_floor) {
+  const auto gaps_at = [&](double theta) {
+    std::vector<Gap> g;
+    for (std::size_t i = 0; i < comps.size(); ++i) {
+      if (!rs.usable[i]) {
+        g.push_back(Gap{});
+        continue;
+      }
+      g.push_back(make_gap(comps[i], rs.mean(i, theta), rs.mean_variance(i, theta), floor_of(sd_floor, i)));
+    }
+    return g;
+  };
+  std::vector<char> held(calibration.size());
+  for (std::size_t i = 0; i < held.size(); ++i) held[i] = calibration[i] ? 0 : 1;
+  constexpr int kGrid = 401;
+  std::vector<double> theta(kGrid), chi2(kGrid);
+  std::size_t best = 0;
+  for (int k = 0; k < kGrid; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    theta[ku] = rs.lo + (rs.hi - rs.lo) * k / (kGrid - 1);
+    chi2[ku] = chi2_of(gaps_at(theta[ku]), calibration);
+    if (chi2[ku] < chi2[best]) best = ku;
+  }
+  EffectFit f;
+  f.theta = theta[best];
+  f.after = gaps_at(f.theta);
+  f.chi2_cal = chi2_of(f.after, calibration, &f.dof_cal);
+  f.chi2_held = chi2_of(f.after, held, &f.dof_held);
+  // The Delta chi2 = 1 half-width, inflated by sqrt(chi2/dof) when the fit is poor (the PDG scale factor).
+  const int dof = std::max(1, f.dof_cal - 1);
+  const double scale = std::max(1.0, std::sqrt(f.chi2_cal / dof));
+  f.sigma = half_width(theta, chi2, best) * scale;
+  f.at_prior_edge = best == 0 || best + 1 == theta.size();
+  return f;
+}
+
+PairFit fit_pair(const ResponseSurface& a, double off_a, const ResponseSurface& b, double off_b, const EnsembleStats& base,
+                 const std::vector<Component>& comps, const std::vector<char>& calibration, const std::vector<double>& sd_floor) {
+  const auto gaps_at = [&](double ta, double tb) {
+    std::vector<Gap> g;
+    for (std::size_t i = 0; i < comps.size(); ++i) {
+      if (!a.usable[i] || !b.usable[i] || base.n[i] == 0) {
+        g.push_back(Gap{});
+        continue;
+      }
+      const double m = base.mean[i] + (a.mean(i, ta) - a.mean(i, off_a)) + (b.mean(i, tb) - b.mean(i, off_b));
+      const double v = base.sd[i] * base.sd[i] / base.n[i] + a.mean_variance(i, ta) + b.mean_variance(i, tb);
+      g.push_back(make_gap(comps[i], m, v, floor_of(sd_floor, i)));
+    }
+    return g;
+  };
+  std::vector<char> held(calibration.size());
+  for (std::size_t i = 0; i < held.size(); ++i) held[i] = calibration[i] ? 0 : 1;
+  constexpr int kGrid = 81;
+  PairFit f;
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<std::vector<double>> chi2(kGrid, std::vector<double>(kGrid));
+  int ba = 0, bb = 0;
+  for (int i = 0; i < kGrid; ++i)
+    for (int j = 0; j < kGrid; ++j) {
+      const double ta = a.lo + (a.hi - a.lo) * i / (kGrid - 1), tb = b.lo + (b.hi - b.lo) * j / (kGrid - 1);
+      const double c = chi2_of(gaps_at(ta, tb), calibration);
+      chi2[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] = c;
+      if (c < best) best = c, ba = i, bb = j;
+    }
+  f.theta_a = a.lo + (a.hi - a.lo) * ba / (kGrid - 1);
+  f.theta_b = b.lo + (b.hi - b.lo) * bb / (kGrid - 1);
+  f.after = gaps_at(f.theta_a, f.theta_b);
+  f.chi2_cal = chi2_of(f.after, calibration, &f.dof_cal);
+  f.chi2_held = chi2_of(f.after, held, &f.dof_held);
+  // Profile half-widths along each axis through the minimum (conditional, not marginal: a lower bound).
+  std::vector<double> ta(kGrid), tb(kGrid), ca(kGrid), cb(kGrid);
+  for (int k = 0; k < kGrid; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    ta[ku] = a.lo + (a.hi - a.lo) * k / (kGrid - 1);
+    tb[ku] = b.lo + (b.hi - b.lo) * k / (kGrid - 1);
+    ca[ku] = chi2[ku][static_cast<std::size_t>(bb)];
+    cb[ku] = chi2[static_cast<std::size_t>(ba)][ku];
+  }
+  f.sigma_a = half_width(ta, ca, static_cast<std::size_t>(ba));
+  f.sigma_b = half_width(tb, cb, static_cast<std::size_t>(bb));
+  return f;
+}
+
+Verdict decide(double chi2_before, int dof_before, double chi2_held_before, const std::vector<Candidate>& candidates,
+               double alpha, double min_improvement) {
+  Verdict v;
+  v.p_before = chi2_survival(chi2_before, dof_before);
+  const auto p_total = [](const Candidate& c) {
+    return chi2_survival(c.chi2_cal + c.chi2_held, std::max(1, c.dof_cal + c.dof_held - c.parameters));
+  };
+  const Candidate* best_partial = nullptr;
+  for (const auto& c : candidates)
+    if (!best_partial || c.chi2_held < best_partial->chi2_held) best_partial = &c;
+  if (v.p_before >= alpha) {
+    v.kind = "no significant gap";
+    v.p_after = v.p_before;
+    v.reason = "the base model's gap is within the combined measurement and simulation noise (p = " +
+               std::to_string(v.p_before) + " >= " + std::to_string(alpha) + ")";
+    return v;
+  }
+  for (int parameters : {1, 2}) {
+    const Candidate* best = nullptr;
+    for (const auto& c : candidates) {
+      if ((c.parameters == 1) != (parameters == 1)) continue;
+      const bool improves = chi2_held_before - c.chi2_held >= min_improvement;
+      const bool within_noise = p_total(c) >= alpha && chi2_survival(c.chi2_held, std::max(1, c.dof_held)) >= alpha;
+      if (improves && within_noise && (!best || c.chi2_held < best->chi2_held)) best = &c;
+    }
+    if (best) {
+      v.kind = "explained";
+      v.effect = best->name;
+      v.p_after = p_total(*best);
+      v.reason = "adding " + best->name + " brings the held-out gap within noise (held-out chi2 " +
+                 std::to_string(chi2_held_before) + " -> " + std::to_string(best->chi2_held) + " over " +
+                 std::to_string(best->dof_held) + " components)";
+      return v;
+    }
+  }
+  v.kind = "not explained by the catalogue";
+  if (best_partial) {
+    v.effect = best_partial->name;
+    v.p_after = p_total(*best_partial);
+  }
+  v.reason = "no effect or pair of the catalogue brings the held-out gap within noise" +
+             (best_partial ? " (best: " + best_partial->name + ", held-out chi2 " + std::to_string(chi2_held_before) + " -> " +
+                                 std::to_string(best_partial->chi2_held) + ")"
+                           : std::string());
+  return v;
+}
+
+}  // namespace sandshot::diagnose

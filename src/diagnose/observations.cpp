@@ -1,0 +1,272 @@
+#include <sandshot/diagnose/observations.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace sandshot::diagnose {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+[[noreturn]] void fail(const std::string& file, const std::string& key, const std::string& why) {
+  throw std::runtime_error(file + ": " + key + ": " + why);
+}
+
+double number(const YAML::Node& n, const std::string& file, const std::string& key) {
+  if (n.IsNull()) return kNaN;
+  try {
+    const std::string s = n.as<std::string>();
+    if (s == "null" || s == "~") return kNaN;
+    return n.as<double>();
+  } catch (const YAML::Exception&) {
+    fail(file, key, "expected a number");
+  }
+}
+
+std::vector<double> numbers(const YAML::Node& n, const std::string& file, const std::string& key) {
+  if (!n.IsSequence()) fail(file, key, "expected a sequence of numbers");
+  std::vector<double> v;
+  for (std::size_t i = 0; i < n.size(); ++i) v.push_back(number(n[i], file, key + "[" + std::to_string(i) + "]"));
+  return v;
+}
+
+std::string fmt(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+}  // namespace
+
+const char* kind_name(Kind k) {
+  switch (k) {
+    case Kind::scalar: return "scalar";
+    case Kind::profile: return "profile";
+    case Kind::series: return "series";
+  }
+  return "?";
+}
+
+const Observation* Observations::find(const std::string& name) const {
+  for (const auto& o : items)
+    if (o.name == name) return &o;
+  return nullptr;
+}
+
+Observations load_observations(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error(path + ": cannot open the observations file");
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ": not valid YAML: " + e.msg);
+  }
+  Observations obs;
+  obs.file = path;
+  if (!root.IsMap()) fail(path, "(top level)", "expected a map with 'format' and 'observables'");
+  static const std::set<std::string> top_keys = {"format", "source", "observables", "findings", "provenance"};
+  for (const auto& kv : root)
+    if (!top_keys.count(kv.first.as<std::string>()))
+      fail(path, kv.first.as<std::string>(), "unknown key (expected format, source, observables, findings, provenance)");
+  if (!root["format"] || root["format"].as<std::string>() != "sandshot-observations/1")
+    fail(path, "format", "must be 'sandshot-observations/1'");
+  if (root["source"]) obs.source = root["source"].as<std::string>();
+  if (root["provenance"] && root["provenance"].IsMap())
+    for (const auto& kv : root["provenance"]) obs.provenance[kv.first.as<std::string>()] = YAML::Dump(kv.second);
+  const YAML::Node items = root["observables"];
+  if (!items || !items.IsMap() || items.size() == 0) fail(path, "observables", "expected a non-empty map of named observables");
+  static const std::set<std::string> item_keys = {"value", "unit", "uncertainty", "x", "t", "observable", "region",
+                                                  "n", "source", "uncertainty_basis", "case", "note"};
+  for (const auto& kv : items) {
+    Observation o;
+    o.name = kv.first.as<std::string>();
+    const std::string key = "observables." + o.name;
+    const YAML::Node& m = kv.second;
+    if (!m.IsMap()) fail(path, key, "expected a map with value, unit and uncertainty");
+    for (const auto& f : m)
+      if (!item_keys.count(f.first.as<std::string>()))
+        fail(path, key + "." + f.first.as<std::string>(), "unknown key");
+    if (!m["value"]) fail(path, key + ".value", "missing");
+    if (!m["unit"]) fail(path, key + ".unit", "missing");
+    if (!m["uncertainty"]) fail(path, key + ".uncertainty", "missing (one standard uncertainty, same unit)");
+    if (m["x"] && m["t"]) fail(path, key, "give x (a profile) or t (a series), not both");
+    o.unit = m["unit"].as<std::string>();
+    o.observable = m["observable"] ? m["observable"].as<std::string>() : o.name;
+    o.region = m["region"] ? m["region"].as<std::string>() : o.name;
+    if (m["source"]) o.note = m["source"].as<std::string>();
+    if (m["note"]) o.note = m["note"].as<std::string>();
+    if (m["x"] || m["t"]) {
+      o.kind = m["x"] ? Kind::profile : Kind::series;
+      o.coordinates = numbers(m["x"] ? m["x"] : m["t"], path, key + (m["x"] ? ".x" : ".t"));
+      o.values = numbers(m["value"], path, key + ".value");
+      if (o.values.size() != o.coordinates.size())
+        fail(path, key + ".value", "has " + std::to_string(o.values.size()) + " entries, the coordinates " +
+                                       std::to_string(o.coordinates.size()));
+      if (m["uncertainty"].IsSequence()) {
+        o.uncertainties = numbers(m["uncertainty"], path, key + ".uncertainty");
+        if (o.uncertainties.size() != o.values.size()) fail(path, key + ".uncertainty", "length differs from value");
+      } else {
+        o.uncertainties.assign(o.values.size(), number(m["uncertainty"], path, key + ".uncertainty"));
+      }
+    } else {
+      o.values = {number(m["value"], path, key + ".value")};
+      o.uncertainties = {number(m["uncertainty"], path, key + ".uncertainty")};
+    }
+    for (std::size_t i = 0; i < o.values.size(); ++i)
+      if (std::isfinite(o.values[i]) && !(o.uncertainties[i] > 0))
+        fail(path, key + ".uncertainty", "must be > 0 (a zero uncertainty makes every gap infinitely significant)");
+    obs.items.push_back(std::move(o));
+  }
+  return obs;
+}
+
+void write_observations(const std::string& path, const Observations& obs, const std::string& header_comment) {
+  std::ostringstream s;
+  std::istringstream hc(header_comment);
+  for (std::string line; std::getline(hc, line);) s << "# " << line << "\n";
+  s << "format: sandshot-observations/1\n";
+  s << "source: " << quoted(obs.source) << "\n";
+  if (!obs.provenance.empty()) {
+    s << "provenance:   # how these data were made (never read by `sandshot diagnose`)\n";
+    for (const auto& [k, v] : obs.provenance) s << "  " << k << ": " << quoted(v) << "\n";
+  }
+  s << "observables:\n";
+  const auto list = [](const std::vector<double>& v) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + fmt(v[i]);
+    return out + "]";
+  };
+  for (const auto& o : obs.items) {
+    s << "  " << o.name << ":\n";
+    if (o.observable != o.name) s << "    observable: " << o.observable << "\n";
+    s << "    unit: " << quoted(o.unit) << "\n";
+    if (o.region != o.name) s << "    region: " << quoted(o.region) << "\n";
+    if (o.kind == Kind::scalar) {
+      s << "    value: " << fmt(o.values[0]) << "\n    uncertainty: " << fmt(o.uncertainties[0]) << "\n";
+    } else {
+      s << "    " << (o.kind == Kind::profile ? "x" : "t") << ": " << list(o.coordinates) << "\n";
+      s << "    value: " << list(o.values) << "\n    uncertainty: " << list(o.uncertainties) << "\n";
+    }
+    if (!o.note.empty()) s << "    note: " << quoted(o.note) << "\n";
+  }
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw std::runtime_error(path + ": cannot write the observations file");
+    f << s.str();
+    if (!f) throw std::runtime_error(path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error(path + ": cannot rename " + tmp);
+}
+
+RunObservables read_observables_json(const std::string& path) {
+  YAML::Node root;  // JSON is YAML 1.2 flow style: yaml-cpp reads observables.json directly
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error(path + ": cannot open (did the run finish?)");
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ": not valid JSON: " + e.msg);
+  }
+  RunObservables out;
+  if (!root.IsMap()) throw std::runtime_error(path + ": expected a JSON object");
+  for (const auto& kv : root) {
+    const std::string name = kv.first.as<std::string>();
+    const YAML::Node& m = kv.second;
+    if (!m.IsMap() || !m["value"]) continue;  // e.g. a "case" or "run" record
+    Simulated s;
+    if (m["unit"]) s.unit = m["unit"].as<std::string>();
+    if (m["x"] || m["t"]) {
+      s.kind = m["x"] ? Kind::profile : Kind::series;
+      s.coordinates = numbers(m["x"] ? m["x"] : m["t"], path, name + (m["x"] ? ".x" : ".t"));
+      s.values = numbers(m["value"], path, name + ".value");
+      if (s.values.size() != s.coordinates.size()) throw std::runtime_error(path + ": " + name + ": value/coordinate lengths differ");
+    } else if (m["value"].IsSequence()) {
+      continue;  // not a format we compare
+    } else {
+      s.values = {number(m["value"], path, name + ".value")};
+    }
+    out[name] = std::move(s);
+  }
+  return out;
+}
+
+std::vector<Component> components(const Observations& obs, double window_width) {
+  std::vector<Component> out;
+  const auto window_of = [&](double t) {
+    const double lo = std::floor(t / window_width) * window_width;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "t=%.2f-%.2f s", lo, lo + window_width);
+    return std::string(buf);
+  };
+  for (const auto& o : obs.items) {
+    for (std::size_t i = 0; i < o.values.size(); ++i) {
+      if (!std::isfinite(o.values[i])) continue;  // an observation that was not made
+      Component c;
+      c.observation = o.name;
+      c.observable = o.observable;
+      c.kind = o.kind;
+      c.value = o.values[i];
+      c.uncertainty = o.uncertainties[i];
+      c.unit = o.unit;
+      c.region = o.region;
+      c.label = o.name;
+      c.window = "end";
+      if (o.kind != Kind::scalar) {
+        c.coordinate = o.coordinates[i];
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "@%s=%.4g", o.kind == Kind::profile ? "x" : "t", c.coordinate);
+        c.label += buf;
+      }
+      if (o.kind == Kind::series) c.window = window_of(c.coordinate);
+      else if (o.kind == Kind::scalar && o.unit == "s") c.window = window_of(c.value);
+      out.push_back(std::move(c));
+    }
+  }
+  return out;
+}
+
+double interpolate(const std::vector<double>& x, const std::vector<double>& y, double at) {
+  if (x.empty() || at < x.front() - 1e-12 * std::abs(x.front()) || at > x.back() + 1e-12 * std::abs(x.back())) return kNaN;
+  const auto it = std::lower_bound(x.begin(), x.end(), at - 1e-12 * std::max(1.0, std::abs(at)));
+  const std::size_t j = static_cast<std::size_t>(it - x.begin());
+  if (j < x.size() && std::abs(x[j] - at) <= 1e-12 * std::max(1.0, std::abs(at))) return y[j];
+  if (j == 0 || j >= x.size()) return kNaN;
+  const double w = (at - x[j - 1]) / (x[j] - x[j - 1]);
+  return (1 - w) * y[j - 1] + w * y[j];
+}
+
+std::vector<double> simulated_components(const std::vector<Component>& comps, const RunObservables& run) {
+  std::vector<double> out;
+  for (const auto& c : comps) {
+    const auto it = run.find(c.observable);
+    if (it == run.end()) {
+      out.push_back(kNaN);
+      continue;
+    }
+    const Simulated& s = it->second;
+    if (c.kind == Kind::scalar) out.push_back(s.kind == Kind::scalar ? s.values[0] : kNaN);
+    else out.push_back(s.kind == c.kind ? interpolate(s.coordinates, s.values, c.coordinate) : kNaN);
+  }
+  return out;
+}
+
+}  // namespace sandshot::diagnose

@@ -1,0 +1,231 @@
+// The diagnosis statistics on synthetic numbers with known answers (no simulations).
+#include <sandshot/diagnose/analysis.hpp>
+#include <sandshot/diagnose/observations.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+using namespace sandshot::diagnose;
+
+namespace {
+std::vector<Component> scalar_components(const std::vector<double>& y, const std::vector<double>& u) {
+  std::vector<Component> c;
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    Component k;
+    k.label = k.observation = k.observable = "o" + std::to_string(i);
+    k.value = y[i];
+    k.uncertainty = u[i];
+    k.region = "r" + std::to_string(i % 3);
+    c.push_back(k);
+  }
+  return c;
+}
+std::string write_temp(const std::string& name, const std::string& text) {
+  const auto p = std::filesystem::temp_directory_path() / name;
+  std::ofstream(p) << text;
+  return p.string();
+}
+}  // namespace
+
+TEST(DiagnoseStats, ChiSquareSurvivalMatchesTables) {
+  // Reference points of the chi-square distribution (Abramowitz & Stegun Table 26.8).
+  EXPECT_NEAR(chi2_survival(3.841459, 1), 0.05, 1e-6);
+  EXPECT_NEAR(chi2_survival(6.634897, 1), 0.01, 1e-6);
+  EXPECT_NEAR(chi2_survival(23.209251, 10), 0.01, 1e-6);
+  EXPECT_NEAR(chi2_survival(124.342113, 100), 0.05, 1e-6);
+  for (double x : {0.5, 2.0, 7.0, 30.0}) EXPECT_NEAR(chi2_survival(x, 2), std::exp(-x / 2), 1e-12);
+  EXPECT_EQ(chi2_survival(0.0, 5), 1.0);
+}
+
+TEST(DiagnoseStats, EnsembleStatsSkipMissingValues) {
+  const double nan = std::nan("");
+  const auto s = ensemble_stats({{1.0, nan, 5.0}, {3.0, nan, nan}, {5.0, 2.0, nan}});
+  EXPECT_DOUBLE_EQ(s.mean[0], 3.0);
+  EXPECT_DOUBLE_EQ(s.sd[0], 2.0);
+  EXPECT_EQ(s.n[1], 1);
+  EXPECT_DOUBLE_EQ(s.mean[1], 2.0);
+  EXPECT_DOUBLE_EQ(s.sd[1], 0.0);
+  EXPECT_EQ(s.n[2], 1);
+}
+
+TEST(DiagnoseStats, GapsNormaliseByCombinedUncertainty) {
+  const auto comps = scalar_components({1.0, 2.0}, {0.3, 0.4});
+  EnsembleStats sim;
+  sim.mean = {1.5, 2.0};
+  sim.sd = {0.8, 0.0};
+  sim.n = {4, 4};
+  const auto g = gaps(comps, sim, {0.0, 0.0});
+  // sigma^2 = u^2 + sd^2 / n = 0.09 + 0.16 = 0.25
+  EXPECT_NEAR(g[0].sigma, 0.5, 1e-12);
+  EXPECT_NEAR(g[0].z, 1.0, 1e-12);
+  EXPECT_NEAR(g[1].z, 0.0, 1e-12);
+  EXPECT_NEAR(chi2_of(g, {}), 1.0, 1e-12);
+}
+
+TEST(DiagnoseStats, ResponseSurfaceRecoversAQuadratic) {
+  // Noise-free runs of m(theta) = 2 - 3 theta + 0.5 theta^2 on [0, 4].
+  std::vector<DesignPoint> pts;
+  for (double th : {0.0, 1.0, 2.5, 4.0}) {
+    DesignPoint p;
+    p.theta = th;
+    p.runs = {{2 - 3 * th + 0.5 * th * th}, {2 - 3 * th + 0.5 * th * th}};
+    pts.push_back(p);
+  }
+  const auto rs = fit_response_surface(pts, 0.0, 4.0, 1);
+  ASSERT_TRUE(rs.usable[0]);
+  for (double th : {0.3, 1.7, 3.9}) EXPECT_NEAR(rs.mean(0, th), 2 - 3 * th + 0.5 * th * th, 1e-10);
+  EXPECT_NEAR(rs.noise_sd[0], 0.0, 1e-12);
+}
+
+TEST(DiagnoseStats, FitRecoversTheParameterWithHonestUncertainty) {
+  // Ten observables respond linearly (with different slopes) to theta in [0, 10]; the "data" are made
+  // at theta_true with measurement noise; the simulator has run noise. Over 200 trials the fitted
+  // theta must lie within 2 sigma of the truth in at least 88 % of them (95 % expected for a Gaussian).
+  std::mt19937_64 gen(42);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const int n_obs = 10, trials = 200;
+  int within = 0;
+  double sigma_sum = 0;
+  for (int t = 0; t < trials; ++t) {
+    std::vector<double> a(n_obs), b(n_obs), y(n_obs), u(n_obs, 0.05);
+    const double truth = 1 + 8 * u01(gen);
+    const double run_sd = 0.05;
+    for (int i = 0; i < n_obs; ++i) {
+      a[static_cast<std::size_t>(i)] = u01(gen);
+      b[static_cast<std::size_t>(i)] = (i % 2 ? 1 : -1) * (0.02 + 0.05 * u01(gen));
+      y[static_cast<std::size_t>(i)] = a[static_cast<std::size_t>(i)] + b[static_cast<std::size_t>(i)] * truth + 0.05 * n01(gen);
+    }
+    std::vector<DesignPoint> pts;
+    const std::vector<double> thetas = {0.0, 10.0 / 3, 20.0 / 3, 10.0};
+    for (std::size_t p = 0; p < thetas.size(); ++p) {
+      DesignPoint d;
+      d.theta = thetas[p];
+      for (int k = 0; k < (p == 0 ? 4 : 2); ++k) {
+        std::vector<double> run(n_obs);
+        for (int i = 0; i < n_obs; ++i)
+          run[static_cast<std::size_t>(i)] = a[static_cast<std::size_t>(i)] + b[static_cast<std::size_t>(i)] * thetas[p] + run_sd * n01(gen);
+        d.runs.push_back(run);
+      }
+      pts.push_back(d);
+    }
+    const auto comps = scalar_components(y, u);
+    const auto rs = fit_response_surface(pts, 0.0, 10.0, comps.size());
+    const auto cal = calibration_mask(comps, {});
+    const auto f = fit_effect(rs, comps, cal, {});
+    ASSERT_GT(f.sigma, 0.0);
+    if (std::abs(f.theta - truth) <= 2 * f.sigma) ++within;
+    sigma_sum += f.sigma;
+  }
+  EXPECT_GE(within, static_cast<int>(0.88 * trials)) << within << " of " << trials;
+  // ... and the uncertainty is informative: the Fisher estimate for 5 calibration observables with
+  // slopes ~0.045 and sigma ~0.055 is ~0.6 (an inflated sigma would pass the coverage trivially).
+  EXPECT_LT(sigma_sum / trials, 1.2);
+  std::printf("coverage %d/%d, mean sigma %.3f\n", within, trials, sigma_sum / trials);
+}
+
+TEST(DiagnoseStats, CalibrationAlternatesWholeObservations) {
+  Observations obs;
+  for (int k = 0; k < 3; ++k) {
+    Observation o;
+    o.name = o.observable = o.region = "o" + std::to_string(k);
+    o.kind = k == 1 ? Kind::series : Kind::scalar;
+    o.unit = "s";
+    if (k == 1) o.coordinates = {0.1, 0.2, 0.3}, o.values = {1, 2, 3}, o.uncertainties = {1, 1, 1};
+    else o.values = {1.0}, o.uncertainties = {0.1};
+    obs.items.push_back(o);
+  }
+  const auto comps = components(obs);
+  ASSERT_EQ(comps.size(), 5u);
+  const auto m = calibration_mask(comps, {});
+  EXPECT_EQ(std::vector<char>(m.begin(), m.end()), (std::vector<char>{1, 0, 0, 0, 1}));
+  const auto named = calibration_mask(comps, {"o1"});
+  EXPECT_EQ(std::vector<char>(named.begin(), named.end()), (std::vector<char>{0, 1, 1, 1, 0}));
+  EXPECT_EQ(comps[1].label, "o1@t=0.1");
+  EXPECT_EQ(comps[2].window, "t=0.20-0.30 s");
+}
+
+TEST(DiagnoseStats, VerdictNamesTheEffectOnlyWhenItBringsTheGapWithinNoise) {
+  // Null: chi2 20 over 20 components is noise.
+  EXPECT_EQ(decide(20, 20, 10, {}).kind, "no significant gap");
+  const std::vector<Candidate> c = {{"drag", 1, 9, 11, 10, 10}, {"psd", 1, 30, 60, 10, 10}, {"drag+psd", 2, 8, 10, 10, 10}};
+  const auto v = decide(150, 20, 80, c);
+  EXPECT_EQ(v.kind, "explained");
+  EXPECT_EQ(v.effect, "drag");  // the single beats the pair (parsimony)
+  // Nothing reaches the noise: not explained, the best partial named.
+  const std::vector<Candidate> bad = {{"drag", 1, 40, 50, 10, 10}, {"psd", 1, 60, 70, 10, 10}};
+  const auto w = decide(150, 20, 80, bad);
+  EXPECT_EQ(w.kind, "not explained by the catalogue");
+  EXPECT_EQ(w.effect, "drag");
+  // A pair is named when no single explains.
+  const std::vector<Candidate> pair = {{"a", 1, 40, 50, 10, 10}, {"b", 1, 60, 70, 10, 10}, {"a+b", 2, 9, 10, 10, 10}};
+  EXPECT_EQ(decide(150, 20, 80, pair).effect, "a+b");
+}
+
+TEST(DiagnoseObservations, LoadsProfilesSeriesAndRejectsBadInput) {
+  const auto good = write_temp("sandshot_obs_good.yaml", R"(format: sandshot-observations/1
+observables:
+  t2: {value: 0.21, unit: s, uncertainty: 0.01, region: corner1}
+  front_t2: {x: [0.01, 0.03], value: [0.10, 0.12], unit: m, uncertainty: [0.01, 0.02]}
+  fill_cavity1: {t: [0.1, 0.2], value: [0.1, 0.5], unit: "1", uncertainty: 0.05}
+)");
+  const auto obs = load_observations(good);
+  ASSERT_EQ(obs.items.size(), 3u);
+  EXPECT_EQ(obs.items[1].kind, Kind::profile);
+  EXPECT_EQ(obs.items[2].kind, Kind::series);
+  EXPECT_DOUBLE_EQ(obs.items[2].uncertainties[1], 0.05);
+  EXPECT_EQ(obs.items[0].region, "corner1");
+  const auto expect_error = [](const std::string& text, const std::string& needle) {
+    const auto p = write_temp("sandshot_obs_bad.yaml", text);
+    try {
+      load_observations(p);
+      ADD_FAILURE() << "no error for " << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 0}\n", "observables.t2.uncertainty");
+  expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 1, unc: 2}\n", "observables.t2.unc");
+  expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s}\n", "uncertainty");
+  expect_error("format: other/2\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 1}\n", "format");
+  expect_error("format: sandshot-observations/1\nobservables:\n  p: {x: [1, 2], value: [1], unit: m, uncertainty: 1}\n", "observables.p.value");
+}
+
+TEST(DiagnoseObservations, RunObservablesInterpolateAtObservedCoordinates) {
+  const auto path = write_temp("sandshot_observables.json", R"({
+  "t1": {"value": 0.12, "unit": "s", "std": null},
+  "t9": {"value": null, "unit": "s", "std": null},
+  "front_t2": {"x": [0.0, 0.1, 0.2], "value": [0.0, 1.0, null], "unit": "m", "std": null},
+  "fill_c1": {"t": [0.0, 1.0], "value": [0.0, 0.5], "unit": "1", "std": null}
+})");
+  const auto run = read_observables_json(path);
+  Observations obs;
+  const auto add = [&](const std::string& name, Kind k, std::vector<double> x) {
+    Observation o;
+    o.name = o.observable = o.region = name;
+    o.kind = k;
+    o.coordinates = x;
+    o.values.assign(std::max<std::size_t>(1, x.size()), 1.0);
+    o.uncertainties.assign(o.values.size(), 1.0);
+    obs.items.push_back(o);
+  };
+  add("t1", Kind::scalar, {});
+  add("t9", Kind::scalar, {});
+  add("front_t2", Kind::profile, {0.05, 0.15});
+  add("fill_c1", Kind::series, {0.25, 2.0});
+  add("missing", Kind::scalar, {});
+  const auto v = simulated_components(components(obs), run);
+  ASSERT_EQ(v.size(), 7u);
+  EXPECT_DOUBLE_EQ(v[0], 0.12);
+  EXPECT_TRUE(std::isnan(v[1]));   // an event that never fired
+  EXPECT_DOUBLE_EQ(v[2], 0.5);
+  EXPECT_TRUE(std::isnan(v[3]));   // next to a null
+  EXPECT_DOUBLE_EQ(v[4], 0.125);
+  EXPECT_TRUE(std::isnan(v[5]));   // beyond the run's end
+  EXPECT_TRUE(std::isnan(v[6]));
+}
