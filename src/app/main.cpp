@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
   diag->add_option("--verify", dia.verify, "re-run this many best effects at their fitted values (default 2)");
   diag->add_flag("!--no-pairs", dia.pairs, "do not try the best two effects together");
   diag->add_option("--ranks-per-run", dia.ranks_per_run, "MPI ranks per simulation (default 1: one run per rank)");
+  diag->add_option("--runs", dia.runs_dir, "folder of the run folders (default OUT/runs; diagnoses of other observations may share it)");
   diag->add_option("--out", dia.out_dir, "output folder (diagnosis.json, report.md, plots, runs/)")->required();
 
   try {

@@ -427,6 +427,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   for (std::size_t i = 0; i < cal.size(); ++i) held[i] = cal[i] ? 0 : 1;
   if (rank == 0) fs::create_directories(o.out_dir);
   MPI_Barrier(comm);
+  const std::string runs_root = o.runs_dir.empty() ? o.out_dir + "/runs" : o.runs_dir;
   say(comm, std::to_string(comps.size()) + " observed components from " + std::to_string(obs.items.size()) +
                 " observations; " + std::to_string(effects.size()) + " effects; seed keys:" +
                 [&] {
@@ -439,7 +440,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   std::vector<RunRequest> requests;
   const auto add = [&](const std::string& dir, std::vector<std::string> sets, int k, const std::string& label) {
     RunRequest r;
-    r.dir = o.out_dir + "/runs/" + dir;
+    r.dir = runs_root + "/" + dir;
     r.sets = o.sets;
     r.sets.insert(r.sets.end(), sets.begin(), sets.end());
     for (const auto& s : seed_sets(keys, o.seed_base, k)) r.sets.push_back(s);

@@ -65,6 +65,7 @@ void observe(const ObserveOptions& options, MPI_Comm comm);
 
 struct DiagnoseOptions {
   std::string case_file, observed_file, catalogue_file, out_dir;
+  std::string runs_dir;                 // run folders (default OUT/runs); diagnoses of other data may share it
   std::vector<std::string> sets;        // applied to every run (the base model's settings)
   std::vector<std::string> effects;     // names from the catalogue; empty: all
   std::vector<std::string> calibration; // observation names that calibrate; empty: alternate

@@ -1,0 +1,204 @@
+#!/usr/bin/python3
+"""Parameter studies of the paper's cases: the sand-pile calibration grid (Table 2, Fig. 8) and the
+DISAMATIC shot matrix (Table 3, Fig. 14), run locally, or submitted as cluster jobs, then collected
+into a table and a plot.
+
+    cases/tools/study.py list                          # the studies and their points
+    cases/tools/study.py run STUDY [--jobs 2] [--out out/studies] [--ranks 1] [--set k=v ...]
+    cases/tools/study.py submit STUDY --scheduler slurm|pbs [--dry-run] [jobscript options...]
+    cases/tools/study.py collect STUDY [--out out/studies]  # table (STUDY.md, STUDY.csv) and plot (STUDY.png)
+
+`run` runs the points `--jobs` at a time (each `mpirun -np RANKS sandshot run ...`) and skips points whose
+observables.json exists, so an interrupted study resumes; `submit` hands each point to
+jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arguments such as --time,
+--nodes, --ranks-per-node, --partition go through). Studies (cases/README.md "Studies"):
+
+    pile2d         Table 2's 2-D grid: mu_r in {0.1, 0.2, 0.3, 0.4} x W in {0, 0.5, 0.7} J/m^2 (fast preset)
+    pile2d_small   the same grid on the small pile (R = 2.5 mm, W scaled by (R / 1 mm)^2): minutes, not hours
+    pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
+    chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import shlex
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+MEASURED_HP = (0.054, 0.002)  # Section 4.5
+MEASURED_T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}
+
+
+def studies():
+    s = {}
+    pts = []
+    for W in (0.0, 0.5, 0.7):
+        for mr in (0.1, 0.2, 0.3, 0.4):
+            pts.append((f"W{W}_mur{mr}", {"W": W, "mu_r": mr},
+                        [f"interactions.0.rolling_friction={mr}", f"interactions.0.cohesion_energy={W}"]))
+    s["pile2d"] = ("cases/sand_pile/sand_pile_2d_fast.yaml", pts)
+    small = []
+    for W in (0.0, 0.5, 0.7):
+        for mr in (0.1, 0.2, 0.3, 0.4):
+            small.append((f"W{W}_mur{mr}", {"W": W, "mu_r": mr},
+                          [f"interactions.0.rolling_friction={mr}", f"interactions.0.cohesion_energy={W * 2.5 ** 2:g}"]))
+    s["pile2d_small"] = ("cases/sand_pile/sand_pile_2d_small.yaml", small)
+    s["pile2d_limit"] = ("cases/sand_pile/sand_pile_2d_fast.yaml",
+                         [(lf, {"limit_force": lf}, [f"contact.limit_force={lf}"]) for lf in ("repulsive", "hertz", "net", "hertz_pulloff")])
+    ch = []
+    for p in ("2.0bar", "2.5bar", "3.0bar"):
+        for mu in (0.5, 0.75):
+            ch.append((f"{p}_mus{mu}", {"pressure": p, "mu_s": mu, "case": f"cases/disamatic/chamber_2d_fast_{p}.yaml"},
+                       [f"interactions.0.friction={mu}"]))
+    s["chamber2d"] = (None, ch)
+    return s
+
+
+def case_of(default_case, params):
+    return os.path.join(ROOT, params.get("case", default_case))
+
+
+def run_point(bin_, case, out, sets, ranks):
+    if os.path.exists(os.path.join(out, "observables.json")):
+        return out, "done before", 0.0
+    os.makedirs(out, exist_ok=True)
+    cmd = ["mpirun", "-np", str(ranks), "--oversubscribe", bin_, "run", case, "--out", out, "--quiet"]
+    for s in sets:
+        cmd += ["--set", s]
+    t0 = time.time()
+    with open(os.path.join(out, "study.log"), "w") as log:
+        log.write(" ".join(shlex.quote(c) for c in cmd) + "\n")
+        log.flush()
+        rc = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT)
+    return out, ("ok" if rc == 0 else f"FAILED (exit {rc}, see {out}/study.log)"), time.time() - t0
+
+
+def load(out):
+    p = os.path.join(out, "observables.json")
+    if not os.path.exists(p):
+        return None
+    with open(p) as f:
+        return json.load(f)
+
+
+def value(obs, name):
+    v = (obs or {}).get(name, {}).get("value")
+    return math.nan if v is None else v
+
+
+def collect(name, default_case, points, base):
+    rows = []
+    for pname, params, sets in points:
+        obs = load(os.path.join(base, name, pname))
+        row = {"point": pname, **{k: v for k, v in params.items() if k != "case"}}
+        if name.startswith("pile"):
+            row["h_p_mm"] = 1000 * value(obs, "h_p")
+            row["at_rest_s"] = value(obs, "at_rest_time")
+            row["max_overlap_pct"] = 100 * value(obs, "max_overlap_ratio")
+        else:
+            for k in range(1, 9):
+                row[f"t{k}"] = value(obs, f"t{k}")
+                row[f"t{k}_robust"] = value(obs, f"t{k}_robust")
+        rows.append(row)
+    os.makedirs(os.path.join(base, name), exist_ok=True)
+    keys = list(rows[0].keys())
+    with open(os.path.join(base, name, f"{name}.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    fmt = lambda v: f"{v:.4g}" if isinstance(v, float) else str(v)  # noqa: E731
+    md = "| " + " | ".join(keys) + " |\n|" + "---|" * len(keys) + "\n"
+    md += "".join("| " + " | ".join(fmt(r[k]) for k in keys) + " |\n" for r in rows)
+    with open(os.path.join(base, name, f"{name}.md"), "w") as f:
+        f.write(md)
+    print(md)
+    plot(name, rows, os.path.join(base, name, f"{name}.png"))
+
+
+def plot(name, rows, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
+    if name in ("pile2d", "pile2d_small"):
+        m, s = MEASURED_HP
+        ax.axhspan(1000 * (m - s), 1000 * (m + s), color="0.85", label="measured 54 ± 2 mm")
+        ax.axhline(1000 * m, color="k", lw=1)
+        for W, style in ((0.0, "g:o"), (0.5, "k:s"), (0.7, "r:^")):
+            sel = [r for r in rows if r["W"] == W]
+            ax.plot([r["mu_r"] for r in sel], [r["h_p_mm"] for r in sel], style, label=f"W_pp = {W} J/m² (paper scale)")
+        ax.set_xlabel("rolling resistance μ_r,pp")
+        ax.set_ylabel("h_p (mm)")
+    elif name == "pile2d_limit":
+        ax.bar([r["point"] for r in rows], [r["h_p_mm"] for r in rows])
+        ax.axhline(1000 * MEASURED_HP[0], color="k")
+        ax.set_ylabel("h_p (mm)")
+    else:
+        for r in rows:
+            ts = [r[f"t{k}"] for k in range(1, 9)]
+            ax.plot(range(1, 9), ts, "o-", label=f"{r['pressure']}, μ_s {r['mu_s']}")
+        for p, t8 in MEASURED_T8.items():
+            ax.plot([8], [t8], "k*", ms=10)
+        ax.plot([], [], "k*", label="measured t8")
+        ax.set_xlabel("filling time index k (t_k)")
+        ax.set_ylabel("t_k (s)")
+    ax.set_title(name)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(png)
+    print("wrote", png)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("action", choices=["list", "run", "submit", "collect"])
+    ap.add_argument("study", nargs="?")
+    ap.add_argument("--out", default=os.path.join(ROOT, "out", "studies"))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--ranks", type=int, default=1)
+    ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--bin", default=os.environ.get("SANDSHOT_BIN", os.path.join(ROOT, "build", "release", "sandshot")))
+    ap.add_argument("--scheduler", choices=["slurm", "pbs"])
+    ap.add_argument("--dry-run", action="store_true")
+    a, rest = ap.parse_known_args()
+    all_ = studies()
+    if a.action == "list":
+        for n, (c, pts) in all_.items():
+            print(f"{n}: {len(pts)} points, case {c or 'per point'}")
+        return 0
+    if a.study not in all_:
+        ap.error(f"unknown study '{a.study}' (one of {', '.join(all_)})")
+    if rest and a.action != "submit":
+        ap.error(f"unknown arguments {rest}")
+    default_case, points = all_[a.study]
+    base = os.path.abspath(a.out)
+    if a.action == "run":
+        with ThreadPoolExecutor(max_workers=a.jobs) as ex:
+            futs = [ex.submit(run_point, a.bin, case_of(default_case, p), os.path.join(base, a.study, n), s + a.set, a.ranks)
+                    for n, p, s in points]
+            for f in futs:
+                out, status, secs = f.result()
+                print(f"study {a.study}: {os.path.basename(out)}: {status} ({secs:.0f} s)", flush=True)
+        collect(a.study, default_case, points, base)
+    elif a.action == "collect":
+        collect(a.study, default_case, points, base)
+    else:
+        if not a.scheduler:
+            ap.error("submit needs --scheduler slurm|pbs")
+        script = os.path.join(ROOT, "jobscripts", f"{a.scheduler}_case.sh")
+        for n, p, s in points:
+            cmd = ["bash", script, "--submit", "--case", case_of(default_case, p), "--out", os.path.join(base, a.study, n)]
+            for x in s + a.set:
+                cmd += ["--set", x]
+            cmd += rest + (["--dry-run"] if a.dry_run else [])
+            subprocess.check_call(cmd)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,130 @@
+#!/usr/bin/python3
+"""The withheld-effect check of `sandshot diagnose` (cases/README.md "Diagnosis"): make synthetic
+observations with `sandshot observe` and an effect of the catalogue switched on at a random parameter,
+run `sandshot diagnose` without saying which, and score it. Also a null case (no effect: verdict 'no
+significant gap') and an out-of-catalogue case (a change no effect represents: verdict 'not explained').
+
+    withheld.py --bin SANDSHOT --case CASE --catalogue EFFECTS --work DIR [--cases N] [--seed S]
+                [--null] [--out-of-catalogue SET] [--effects A,B,C] [--min-hit-rate 0.8] [--np 2]
+
+A hit: the verdict names the withheld effect, the fitted parameter is within two of its reported
+standard deviations of the truth, and the held-out gap after is within noise (p >= alpha). Parameters are
+drawn uniformly from the part of the prior beyond 30 % of its span from "off": closer to off an effect
+is smaller than the simulation noise of these small cases, and "no significant gap" is then the right
+answer (the null case tests that). Writes WORK/withheld.json and prints a table; exits 1 when the hit
+rate is below --min-hit-rate or a null / out-of-catalogue case gets the wrong verdict.
+"""
+import argparse
+import json
+import os
+import random
+import subprocess
+import sys
+
+import yaml
+
+
+def run(cmd, log):
+    with open(log, "w") as f:
+        f.write(" ".join(cmd) + "\n")
+        f.flush()
+        rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if rc != 0:
+        sys.exit(f"withheld: command failed (exit {rc}), see {log}:\n" + open(log).read()[-3000:])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bin", required=True)
+    ap.add_argument("--case", required=True)
+    ap.add_argument("--catalogue", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--cases", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--effects", default="")
+    ap.add_argument("--null", action="store_true")
+    ap.add_argument("--out-of-catalogue", default="", help="a --set that no effect represents")
+    ap.add_argument("--min-hit-rate", type=float, default=0.8)
+    ap.add_argument("--np", type=int, default=2)
+    ap.add_argument("--observables", default="")
+    ap.add_argument("--noise", default="s=0.004,m=0.002,1=0.02")
+    ap.add_argument("--observe-seeds", type=int, default=2)
+    ap.add_argument("--diagnose-args", default="", help="extra arguments for diagnose (one string)")
+    a = ap.parse_args()
+    os.makedirs(a.work, exist_ok=True)
+    with open(a.catalogue) as f:
+        cat = yaml.safe_load(f)["effects"]
+    names = [n for n in cat if not a.effects or n in a.effects.split(",")]
+    rng = random.Random(a.seed)
+    mpi = ["mpirun", "-np", str(a.np), "--oversubscribe"]
+    runs = os.path.join(a.work, "runs")  # base and design runs are shared by every diagnosis
+    plan = []
+    for k in range(a.cases):
+        e = names[k % len(names)]
+        p = cat[e]["parameter"]
+        lo, hi, off = float(p["prior"][0]), float(p["prior"][1]), float(p["off"])
+        far = hi if abs(hi - off) >= abs(off - lo) else lo
+        start = off + 0.3 * (far - off)
+        theta = start + rng.random() * (far - start)
+        sets = [s.replace("{value}", f"{theta:.6g}") for s in cat[e]["set"]]
+        plan.append(("withheld", e, theta, sets))
+    if a.null:
+        plan.append(("null", None, None, []))
+    if a.out_of_catalogue:
+        plan.append(("out-of-catalogue", None, None, [a.out_of_catalogue]))
+    results = []
+    for k, (kind, e, theta, sets) in enumerate(plan):
+        tag = f"case{k}_{kind}" + (f"_{e}" if e else "")
+        obs = os.path.join(a.work, tag + ".yaml")
+        cmd = mpi + [a.bin, "observe", a.case, "--out", obs, "--seeds", str(a.observe_seeds), "--noise", a.noise,
+                     "--noise-seed", str(a.seed * 1000 + k), "--seed-base", str(500000 + 1000 * k)]
+        if a.observables:
+            cmd += ["--observables", a.observables]
+        for s in sets:
+            cmd += ["--set", s]
+        run(cmd, os.path.join(a.work, tag + ".observe.log"))
+        out = os.path.join(a.work, tag)
+        cmd = mpi + [a.bin, "diagnose", "--case", a.case, "--observed", obs, "--catalogue", a.catalogue, "--out", out,
+                     "--runs", runs]
+        if a.effects:
+            cmd += ["--effects", a.effects]
+        cmd += a.diagnose_args.split()
+        run(cmd, os.path.join(a.work, tag + ".diagnose.log"))
+        with open(os.path.join(out, "diagnosis.json")) as f:
+            d = json.load(f)
+        v = d["verdict"]
+        r = {"case": tag, "kind": kind, "effect": e, "truth": theta, "verdict": v["kind"], "named": v["effect"]}
+        if kind == "withheld":
+            fit = next(x for x in d["effects"] if x["name"] == e)
+            r.update(fitted=fit["fitted"], sigma=fit["sigma"], p_held=fit["p_held"], shrink_held=fit["shrink_held"])
+            r["named_ok"] = v["kind"] == "explained" and v["effect"] == e
+            r["within_2sigma"] = abs(fit["fitted"] - theta) <= 2 * fit["sigma"]
+            r["held_within_noise"] = fit["p_held"] is not None and fit["p_held"] >= d["settings"]["alpha"]
+            r["hit"] = r["named_ok"] and r["within_2sigma"] and r["held_within_noise"]
+        elif kind == "null":
+            r["hit"] = v["kind"] == "no significant gap"
+        else:
+            r["hit"] = v["kind"] == "not explained by the catalogue"
+        results.append(r)
+        print(json.dumps(r), flush=True)
+    withheld = [r for r in results if r["kind"] == "withheld"]
+    rate = sum(r["hit"] for r in withheld) / len(withheld) if withheld else 1.0
+    summary = {"hit_rate": rate, "withheld_cases": len(withheld), "results": results}
+    with open(os.path.join(a.work, "withheld.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    print(f"\n| case | truth | fitted +- sigma | verdict | hit |\n|---|---|---|---|---|")
+    for r in results:
+        fit = f"{r['fitted']:.4g} +- {r['sigma']:.2g}" if "fitted" in r else "-"
+        truth = f"{r['effect']} = {r['truth']:.4g}" if r["truth"] is not None else r["kind"]
+        print(f"| {r['case']} | {truth} | {fit} | {r['verdict']} ({r['named']}) | {'yes' if r['hit'] else 'NO'} |")
+    print(f"\nwithheld-effect hit rate {rate:.2f} over {len(withheld)} cases")
+    bad = [r for r in results if r["kind"] != "withheld" and not r["hit"]]
+    if rate < a.min_hit_rate or bad:
+        print("FAIL")
+        return 1
+    print("PASS")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
