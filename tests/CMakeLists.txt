@@ -10,6 +10,7 @@ add_executable(sandshot_unit_tests
   unit/test_config.cpp
   unit/test_lammps_data.cpp
   unit/test_contact_law.cpp
+  unit/test_filling_probes.cpp
 )
 target_link_libraries(sandshot_unit_tests PRIVATE sandshot_lib GTest::gtest GTest::gtest_main)
 sandshot_set_warnings(sandshot_unit_tests)
@@ -36,13 +37,14 @@ target_compile_definitions(sandshot_physics_tests PRIVATE SANDSHOT_SOURCE_DIR="$
 gtest_discover_tests(sandshot_physics_tests PROPERTIES LABELS physics DISCOVERY_TIMEOUT 60)
 
 # Tier 2: MPI consistency (tests/mpi): the same cases at 1-4 ranks against a 1-rank reference, invariant
-# checkers, neighbour lists against brute force. One executable, run under mpirun at each rank count.
+# checkers, neighbour lists against brute force, filling probes across rank boundaries. One executable, run under mpirun at each rank count.
 add_executable(sandshot_mpi_tests
   support/mpi_gtest_main.cpp
   mpi/test_mpi_consistency.cpp
   mpi/test_mpi_boundaries.cpp
   mpi/test_mpi_conservation.cpp
   mpi/test_neighbor_bruteforce.cpp
+  mpi/test_mpi_filling.cpp
 )
 target_link_libraries(sandshot_mpi_tests PRIVATE sandshot_lib GTest::gtest)
 target_include_directories(sandshot_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support ${CMAKE_CURRENT_SOURCE_DIR}/mpi)
@@ -99,10 +101,11 @@ foreach(script test_signals test_sigkill test_xdmf)
 endforeach()
 
 # Cases (tests/cases): the sand-pile case files, sources, probes and stop criteria; the small 2-D
-# pile end to end (each test < 60 s on one core).
+# pile end to end (each test < 60 s on one core); the filling probes in a running simulation.
 add_executable(sandshot_cases_tests
   support/mpi_gtest_main.cpp
   cases/test_sand_pile.cpp
+  cases/test_filling.cpp
 )
 target_link_libraries(sandshot_cases_tests PRIVATE sandshot_lib GTest::gtest)
 target_include_directories(sandshot_cases_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)

@@ -1,6 +1,7 @@
 #include <sandshot/cases/case_hooks.hpp>
 #include <sandshot/cases/standard_hooks.hpp>
 
+#include <cmath>
 #include <sstream>
 
 namespace sandshot::cases {
@@ -9,6 +10,8 @@ StandardCaseHooks::StandardCaseHooks(const io::CaseConfig& config) {
   for (const auto& s : config.sources) sources_.push_back(std::make_unique<LineSource>(s, config));
   if (config.probes.pile.enabled) pile_.emplace(config.probes.pile);
   if (config.stop.at_rest.enabled) at_rest_.emplace(config.stop.at_rest);
+  if (config.probes.filling.enabled || config.probes.flow_front.enabled) filling_.emplace(config);
+  after_event_ = config.stop.after_event;
 }
 
 void StandardCaseHooks::attach(engine::Simulation& sim) {
@@ -16,6 +19,7 @@ void StandardCaseHooks::attach(engine::Simulation& sim) {
   for (auto& s : sources_) s->attach(sim);
   if (pile_) pile_->attach(sim);
   if (at_rest_) at_rest_->attach(sim);
+  if (filling_) filling_->attach(sim);
 }
 
 std::size_t StandardCaseHooks::injected() const {
@@ -31,6 +35,11 @@ bool StandardCaseHooks::sources_finished() const {
 }
 
 bool StandardCaseHooks::done(const engine::Simulation& sim) {
+  // After an event: its fire time is the same on every rank, so is the answer.
+  if (after_event_.enabled && filling_) {
+    const double t = filling_->fired_at(after_event_.event);
+    if (std::isfinite(t) && sim.time() >= t + after_event_.delay - 1e-9 * sim.dt()) return true;
+  }
   // At rest counts only once every source has delivered its count.
   if (!at_rest_ || !sources_finished()) return false;
   return at_rest_->check(sim);
@@ -54,6 +63,13 @@ std::string StandardCaseHooks::observables_json(const engine::Simulation& sim) {
   if (pile_) {
     sep();
     s << pile_->json(sim);  // collective
+  }
+  if (filling_) {
+    const std::string f = filling_->json();
+    if (!f.empty()) {
+      sep();
+      s << f;
+    }
   }
   const double n = static_cast<double>(sim.global_count());
   const double ke = sim.kinetic_energy();  // collective

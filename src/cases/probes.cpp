@@ -33,6 +33,16 @@ std::string json_profile(const std::string& name, const std::vector<double>& x, 
   return s;
 }
 
+std::string json_series(const std::string& name, const std::vector<double>& t, const std::vector<double>& value,
+                        const std::string& unit) {
+  std::string s = "  \"" + name + "\": {\"t\": [";
+  for (std::size_t i = 0; i < t.size(); ++i) s += (i ? ", " : "") + json_number(t[i]);
+  s += "], \"value\": [";
+  for (std::size_t i = 0; i < value.size(); ++i) s += (i ? ", " : "") + json_number(value[i]);
+  s += "], \"unit\": \"" + unit + "\", \"std\": null}";
+  return s;
+}
+
 PileMeasure measure_pile(const std::vector<engine::ParticleState>& all, const io::PileProbeConfig& c) {
   PileMeasure m;
   m.rim = c.box_hi.y();

@@ -354,8 +354,8 @@ class Parser {
     if (auto v = root.get("output")) cfg.output = output(*v);
     if (auto v = root.get("sources"))
       for (const auto& item : v->sequence()) cfg.sources.push_back(source(item, cfg));
-    if (auto v = root.get("probes")) cfg.probes = probes(*v);
-    if (auto v = root.get("stop")) cfg.stop = stop(*v);
+    if (auto v = root.get("probes")) cfg.probes = probes(*v, cfg);
+    if (auto v = root.get("stop")) cfg.stop = stop(*v, cfg);
     root.done();
 
     check_pairs(cfg, inter, root);
@@ -732,9 +732,139 @@ class Parser {
   }
 
   // `probes:` (cases): a map of probe kinds.
-  ProbesConfig probes(const Value& v) {
+  // A plain name (letters, digits, '_', starting with a letter or '_'): used in output names.
+  static std::string plain_name(const Value& where, const std::string& name) {
+    bool ok = !name.empty() && (std::isalpha(static_cast<unsigned char>(name[0])) || name[0] == '_');
+    for (char ch : name) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
+    if (!ok) where.fail("'" + name + "' is not a plain name (letters, digits and '_', not starting with a digit)");
+    return name;
+  }
+  // A pair [a, b] with b > a.
+  static std::array<double, 2> range2(const Value& r, const std::string& what) {
+    const auto items = r.sequence();
+    if (items.size() != 2) r.fail("expected [" + what + "_min, " + what + "_max], got " + std::to_string(items.size()) + " numbers");
+    const std::array<double, 2> out{items[0].number(), items[1].number()};
+    require(out[1] > out[0], r, what + "_max must exceed " + what + "_min");
+    return out;
+  }
+  static std::string known_list(const std::vector<std::string>& names) {
+    std::string s;
+    for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+    return s.empty() ? "none defined" : "defined: " + s;
+  }
+
+  std::vector<RegionConfig> regions(const Value& v, const CaseConfig& cfg) {
+    std::vector<RegionConfig> out;
+    const Map m = v.map();
+    for (const auto& [name, rv] : m.entries()) {
+      RegionConfig r;
+      r.name = plain_name(rv, name);
+      const Map b = rv.map();
+      const auto xy = [](const Value& c) {
+        const auto items = c.sequence();
+        if (items.size() != 2) c.fail("expected 2 numbers [x, y] (regions span the whole z range), got " + std::to_string(items.size()));
+        return Vec3(items[0].number(), items[1].number(), 0.0);
+      };
+      const Vec3 lo = xy(b.need("lo"));
+      const Value hv = b.need("hi");
+      const Vec3 hi = xy(hv);
+      b.done();
+      check_box(hv, lo, hi, 2);
+      r.lo = {lo.x(), lo.y()};
+      r.hi = {hi.x(), hi.y()};
+      for (int k = 0; k < 2; ++k)
+        if (r.lo[static_cast<std::size_t>(k)] < cfg.domain.lo[k] - 1e-12 || r.hi[static_cast<std::size_t>(k)] > cfg.domain.hi[k] + 1e-12)
+          hv.fail(std::string("the region reaches outside the domain on ") + axis_name(k));
+      out.push_back(r);
+    }
+    m.done();
+    return out;
+  }
+
+  FillingConfig filling(const Value& v, const ProbesConfig& p) {
+    const Map m = v.map();
+    FillingConfig f;
+    f.enabled = true;
+    if (auto s = m.get("sample_every")) f.sample_every = positive(*s);
+    f.packing_reference = positive(m.need("packing_reference"));
+    if (auto s = m.get("robust_fraction")) f.robust_fraction = positive(*s);
+    if (auto s = m.get("robust_hold")) f.robust_hold = non_negative(*s);
+    std::vector<std::string> region_names;
+    for (const auto& r : p.regions) region_names.push_back(r.name);
+    if (auto ev = m.get("events")) {
+      const Map em = ev->map();
+      for (const auto& [name, e] : em.entries()) {
+        FillEventConfig c;
+        c.name = plain_name(e, name);
+        if (name.size() > 7 && name.compare(name.size() - 7, 7, "_robust") == 0)
+          e.fail("event names must not end in '_robust' (that suffix names an event's robust variant)");
+        // Event times are written under their names beside the run's other observables.
+        for (const char* taken : {"particles", "lost", "kinetic_energy", "time", "kinetic_energy_per_particle", "at_rest_time",
+                                  "h_p", "pile_profile", "pile_bin_width", "mass_in_box", "mass_outside", "particles_in_box",
+                                  "particles_outside", "particles_removed", "max_overlap_ratio", "particles_injected"})
+          if (name == taken) e.fail("'" + name + "' is already an observable's name in observables.json");
+        if (name.rfind("fill_", 0) == 0 || name.rfind("front_", 0) == 0 || name.rfind("injected_", 0) == 0)
+          e.fail("event names must not start with 'fill_', 'front_' or 'injected_' (names of other observables)");
+        const Map q = e.map();
+        const Value rv = q.need("region");
+        c.region = rv.string();
+        if (!p.region(c.region)) rv.fail("unknown region '" + c.region + "' (" + known_list(region_names) + " under probes.regions)");
+        if (auto t = q.get("fill_fraction")) c.fill_fraction = positive(*t);
+        q.done();
+        f.events.push_back(c);
+      }
+      em.done();
+    }
+    m.done();
+    return f;
+  }
+
+  FlowFrontConfig flow_front(const Value& v, const ProbesConfig& p, const CaseConfig& cfg) {
+    const Map m = v.map();
+    FlowFrontConfig f;
+    f.enabled = true;
+    f.x_range = {cfg.domain.lo.x(), cfg.domain.hi.x()};
+    f.floor = cfg.domain.lo.y();
+    f.top = cfg.domain.hi.y();
+    std::vector<std::string> event_names;
+    for (const auto& e : p.filling.events) event_names.push_back(e.name), event_names.push_back(e.name + "_robust");
+    const Value av = m.need("at");
+    const auto items = av.sequence();
+    if (items.empty()) av.fail("give at least one event name or time");
+    for (const auto& item : items) {
+      FrontAtConfig a;
+      a.label = item.string();
+      double t = 0;
+      const auto [end, ec] = std::from_chars(a.label.data(), a.label.data() + a.label.size(), t);
+      if (ec == std::errc() && end == a.label.data() + a.label.size()) {
+        a.time = non_negative(item);
+      } else {
+        if (p.event_index(a.label) < 0)
+          item.fail("unknown event '" + a.label + "' (" + known_list(event_names) + " under probes.filling.events)");
+        a.event = a.label;
+      }
+      for (const auto& other : f.at)
+        if (other.label == a.label) item.fail("duplicate entry '" + a.label + "'");
+      f.at.push_back(a);
+    }
+    if (auto r = m.get("x_range")) f.x_range = range2(*r, "x");
+    if (auto w = m.get("bin_width")) f.bin_width = positive(*w);
+    if (auto h = m.get("cell_height")) f.cell_height = positive(*h);
+    if (auto s = m.get("solid_fraction")) f.solid_fraction = positive(*s);
+    if (auto fl = m.get("floor")) {
+      f.floor = fl->number();
+      require(f.floor >= cfg.domain.lo.y() && f.floor < cfg.domain.hi.y(), *fl, "must lie in the domain's y range");
+    }
+    m.done();
+    return f;
+  }
+
+  ProbesConfig probes(const Value& v, const CaseConfig& cfg) {
     const Map m = v.map();
     ProbesConfig p;
+    if (auto rv = m.get("regions")) p.regions = regions(*rv, cfg);
+    if (auto fv = m.get("filling")) p.filling = filling(*fv, p);
+    if (auto fv = m.get("flow_front")) p.flow_front = flow_front(*fv, p, cfg);
     if (auto pv = m.get("pile")) {
       const Map q = pv->map();
       PileProbeConfig& c = p.pile;
@@ -767,9 +897,23 @@ class Parser {
   }
 
   // `stop:` (cases): early-stop criteria.
-  StopConfig stop(const Value& v) {
+  StopConfig stop(const Value& v, const CaseConfig& cfg) {
     const Map m = v.map();
     StopConfig s;
+    if (auto av = m.get("after_event")) {
+      const Map a = av->map();
+      AfterEventConfig& c = s.after_event;
+      c.enabled = true;
+      const Value ev = a.need("event");
+      c.event = ev.string();
+      if (cfg.probes.event_index(c.event) < 0) {
+        std::vector<std::string> names;
+        for (const auto& e : cfg.probes.filling.events) names.push_back(e.name), names.push_back(e.name + "_robust");
+        ev.fail("unknown event '" + c.event + "' (" + known_list(names) + " under probes.filling.events)");
+      }
+      if (auto d = a.get("delay")) c.delay = non_negative(*d);
+      a.done();
+    }
     if (auto av = m.get("at_rest")) {
       const Map a = av->map();
       AtRestConfig& c = s.at_rest;

@@ -66,10 +66,14 @@ class AtRest {
   double last_e_ = -1;
 };
 
-// observables.json members (DESIGN.md): {"value", "unit", "std": null}; NaN is written as null.
+// observables.json members (DESIGN.md): scalars {"value", "unit", "std": null}, profiles {"x", "value", ...},
+// time series {"t", "value", ...}; NaN is written as null.
 std::string json_number(double v);
 std::string json_scalar(const std::string& name, double value, const std::string& unit);
 std::string json_profile(const std::string& name, const std::vector<double>& x, const std::vector<double>& value,
                          const std::string& unit);
+// A time series: {"t": [...], "value": [...], "unit", "std": null}.
+std::string json_series(const std::string& name, const std::vector<double>& t, const std::vector<double>& value,
+                        const std::string& unit);
 
 }  // namespace sandshot::cases

@@ -2,6 +2,7 @@
 // The hooks make_case_hooks() builds from a case's `sources:`, `probes:` and `stop:` keys. Public so
 // that tests can query the sources' counters and the probes directly.
 #include <sandshot/cases/case_hooks.hpp>
+#include <sandshot/cases/filling.hpp>
 #include <sandshot/cases/probes.hpp>
 #include <sandshot/cases/sources.hpp>
 
@@ -23,12 +24,15 @@ class StandardCaseHooks final : public CaseHooks {
   bool sources_finished() const;
   const PileProbe* pile() const { return pile_ ? &*pile_ : nullptr; }
   const AtRest* at_rest() const { return at_rest_ ? &*at_rest_ : nullptr; }
+  const FillingProbe* filling() const { return filling_ ? &*filling_ : nullptr; }
   std::size_t initial_particles() const { return initial_; }
 
  private:
   std::vector<std::unique_ptr<LineSource>> sources_;
   std::optional<PileProbe> pile_;
   std::optional<AtRest> at_rest_;
+  std::optional<FillingProbe> filling_;
+  io::AfterEventConfig after_event_;
   std::size_t initial_ = 0;
 };
 

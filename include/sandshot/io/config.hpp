@@ -122,8 +122,69 @@ struct PileProbeConfig {
   long overlap_every = 1000;               // steps between samples of the largest overlap / R (0 = never)
 };
 
+// `probes.regions`: named axis-aligned boxes in x-y (in 3-D spanning the domain's whole z range).
+struct RegionConfig {
+  std::string name;
+  std::array<double, 2> lo{0, 0}, hi{0, 0};  // m, x-y corners; a centre is inside when lo <= x < hi on x and y
+};
+
+// One entry of `probes.filling.events`.
+struct FillEventConfig {
+  std::string name;
+  std::string region;                      // a name in ProbesConfig::regions
+  std::optional<double> fill_fraction;     // threshold event: fill fraction first >= this; else first particle
+};
+
+// `probes.filling`: fill fraction time series per region and filling-time events (src/cases/filling.cpp).
+struct FillingConfig {
+  bool enabled = false;
+  double sample_every = 0.005;             // s, interval of the fill-fraction time series
+  double packing_reference = 0;            // solid fraction that counts as full (required)
+  double robust_fraction = 0.10;           // robust variant of a first-particle event: fill fraction >= this
+  double robust_hold = 0.01;               // s, robust variant of a threshold event: stays >= threshold this long
+  std::vector<FillEventConfig> events;
+};
+
+// One entry of `probes.flow_front.at`: an event name (robust variants allowed) or a time.
+struct FrontAtConfig {
+  std::string label;                       // output name front_<label>: the event name or the time as written
+  std::string event;                       // empty for a time
+  double time = 0;                         // s (time entries)
+};
+
+// `probes.flow_front`: front height per column at events or times.
+struct FlowFrontConfig {
+  bool enabled = false;
+  std::vector<FrontAtConfig> at;
+  std::array<double, 2> x_range{0, 0};     // m; default the domain's x range
+  double bin_width = 0.02;                 // m, column width
+  double cell_height = 0.01;               // m, scan cell height
+  double solid_fraction = 0.3;             // the front is the bottom of the first cell below this
+  double floor = 0;                        // m, where the scan starts; default the domain's lo y
+  double top = 0;                          // m, where it ends: the domain's hi y
+};
+
 struct ProbesConfig {
   PileProbeConfig pile;
+  std::vector<RegionConfig> regions;
+  FillingConfig filling;
+  FlowFrontConfig flow_front;
+  const RegionConfig* region(const std::string& name) const {
+    for (const auto& r : regions)
+      if (r.name == name) return &r;
+    return nullptr;
+  }
+  // Index of an event in filling.events by name, and whether the name is its robust variant; -1 if none.
+  int event_index(const std::string& name, bool* robust = nullptr) const {
+    for (std::size_t i = 0; i < filling.events.size(); ++i) {
+      const std::string& e = filling.events[i].name;
+      if (name == e || name == e + "_robust") {
+        if (robust) *robust = name != e;
+        return static_cast<int>(i);
+      }
+    }
+    return -1;
+  }
 };
 
 // `stop.at_rest`: end the run once the kinetic energy per particle stays below a threshold.
@@ -135,8 +196,16 @@ struct AtRestConfig {
   long every = 100;                        // steps between checks
 };
 
+// `stop.after_event`: end the run `delay` seconds after a filling event fired.
+struct AfterEventConfig {
+  bool enabled = false;
+  std::string event;                       // a name in probes.filling.events (or <name>_robust)
+  double delay = 0;                        // s
+};
+
 struct StopConfig {
   AtRestConfig at_rest;
+  AfterEventConfig after_event;
 };
 
 struct CaseConfig {
