@@ -92,6 +92,27 @@ TEST(FillingCase, FallingParticleEventTimes) {
   EXPECT_TRUE(std::isnan(f->fired_at("t_other")));
 }
 
+TEST(FillingCase, ThreeDimensionalRegionSpansTheDomainDepth) {
+  // The same fall in 3-D: the region's volume is its x-y area times the domain's z extent (0.04 m).
+  std::string text = kFall;
+  text.replace(text.find("dimension: 2"), 12, "dimension: 3");
+  text.replace(text.find("{lo: [0, 0], hi: [0.1, 0.5]}"), 28, "{lo: [0, 0, 0], hi: [0.1, 0.5, 0.04]}");
+  text.replace(text.find("[[0.05, 0.4]]"), 13, "[[0.05, 0.4, 0.013]]");
+  const auto cfg = io::parse_case(text, "fall3d.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  sim.run_steps(sim.total_steps());
+  const auto* f = hooks.filling();
+  const double ta = fall_time(0.3);
+  EXPECT_GE(f->fired_at("t_cav"), ta - 1e-12);
+  EXPECT_LT(f->fired_at("t_cav"), ta + kDt + 1e-12);
+  const double one = 4.0 / 3.0 * kPi * std::pow(0.002, 3) / (0.1 * 0.3 * 0.04) / 0.5;
+  EXPECT_NEAR(f->fill_series(0).back(), one, 1e-15);
+  // A sphere in the slot (1e-4 m^2 x 0.04 m) is 0.0017 of it: the threshold event never fires.
+  EXPECT_TRUE(std::isnan(f->fired_at("t_slot")));
+}
+
 double json_value(const std::string& json, const std::string& name) {
   const std::string key = "\"" + name + "\": {\"value\": ";
   const auto at = json.find(key);
