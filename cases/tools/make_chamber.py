@@ -24,6 +24,9 @@ OUT = os.path.join(os.path.dirname(HERE), "disamatic")
 PHI_IN = math.pi / (2 * math.sqrt(3))   # hexagonal packing of the incoming stream (the paper, Section 5.3)
 PHI_BED = 0.82                          # CHOICE: solid fraction of the deposited 2-D bed (random disc packing ~0.82;
                                         # measured in our runs, cases/README.md)
+PHI_IN_3D = math.pi / (3 * math.sqrt(2))  # 3-D: hexagonal close packing of the incoming stream ("the ideal particle packing
+                                          # fraction (hexagonal packing fraction)", Section 5.3)
+PHI_BED_3D = 0.60                         # CHOICE: solid fraction of the deposited 3-D bed (random sphere packing)
 G = 9.82
 T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}  # Section 5.1, measured
 
@@ -55,10 +58,11 @@ def areas(g):
     return out
 
 
-def knots(g, t8):
+def knots(g, t8, phi_in=PHI_IN, phi_bed=PHI_BED):
+    """Depth cancels in 3-D: the slot spans the whole slice depth (a central slice of the 0.54 m deep slot)."""
     A = areas(g)
     total = sum(A)
-    v = PHI_BED * total / (PHI_IN * g["Ws"] * t8)
+    v = phi_bed * total / (phi_in * g["Ws"] * t8)
     cum = [sum(A[: k + 1]) for k in range(3)]
     times = [0.0] + [t8 * c / total for c in cum]
     return times, [v] * 4, A
@@ -68,6 +72,14 @@ def fast_youngs_modulus(R, rho, v_max, overlap=0.05, nu=0.3):
     """E that keeps the largest Hertz overlap of two equal 2-D discs (the engine's mass 2 pi rho R^3) at
     `overlap` R when they meet head-on at v_max: delta^(5/2) = 15 m* v^2 / (16 E* sqrt(R*))."""
     m = 2 * math.pi * rho * R ** 3
+    m_eff, R_eff, delta = m / 2, R / 2, overlap * R
+    E_eff = 15 * m_eff * v_max ** 2 / (16 * math.sqrt(R_eff) * delta ** 2.5)
+    return E_eff * 2 * (1 - nu ** 2)
+
+
+def fast_youngs_modulus_3d(R, rho, v_max, overlap=0.05, nu=0.3):
+    """The same rule for two equal spheres (mass 4/3 pi rho R^3)."""
+    m = 4.0 / 3.0 * math.pi * rho * R ** 3
     m_eff, R_eff, delta = m / 2, R / 2, overlap * R
     E_eff = 15 * m_eff * v_max ** 2 / (16 * math.sqrt(R_eff) * delta ** 2.5)
     return E_eff * 2 * (1 - nu ** 2)
@@ -86,6 +98,29 @@ def walls_2d(g):
     for k, b in enumerate(g["rib_bottoms"]):
         t = b + g["rib_thick"]
         s += polyline(f"rib{k + 1}", [(g["tip"], b), (W, b), (W, t), (g["tip"], t)], closed=True)
+    return s
+
+
+def polygon(name, a, b, z0, z1):
+    """3-D: the rectangle over the x-y segment a-b spanning z0..z1."""
+    v = [(a[0], a[1], z0), (b[0], b[1], z0), (b[0], b[1], z1), (a[0], a[1], z1)]
+    p = ", ".join(f"[{x:.5g}, {y:.5g}, {z:.5g}]" for x, y, z in v)
+    return f"  - {{type: polygon, name: {name}, material: steel, vertices: [{p}]}}\n"
+
+
+def walls_3d(g, z0, z1):
+    """The 2-D walls as rectangles spanning the slice depth (z0..z1 reach 2R beyond the periodic range, so a
+    particle near the seam never meets a polygon edge)."""
+    W, H, x0, x1, n = g["W"], g["H"], g["x0"], g["x1"], g["neck"]
+    s = polygon("chamber_left", (0, 0), (0, H), z0, z1) + polygon("chamber_right", (W, 0), (W, H), z0, z1)
+    s += polygon("chamber_floor", (0, 0), (W, 0), z0, z1)
+    s += polygon("roof_left", (0, H), (x0, H), z0, z1) + polygon("roof_right", (x1, H), (W, H), z0, z1)
+    s += polygon("slot_left", (x0, H), (x0, H + n), z0, z1) + polygon("slot_right", (x1, H), (x1, H + n), z0, z1)
+    for k, b in enumerate(g["rib_bottoms"]):
+        t = b + g["rib_thick"]
+        s += polygon(f"rib{k + 1}_bottom", (g["tip"], b), (W, b), z0, z1)
+        s += polygon(f"rib{k + 1}_tip", (g["tip"], b), (g["tip"], t), z0, z1)
+        s += polygon(f"rib{k + 1}_top", (g["tip"], t), (W, t), z0, z1)
     return s
 
 
@@ -112,10 +147,13 @@ def vec(v):
 
 
 def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_comment, collision_steps=20,
-              v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None):
+              v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None, depth=None, checkpoint_minutes=0):
+    """depth None: the 2-D section; depth D: the 3-D slice z = 0..D, periodic in z (density 2100, 3-D packings)."""
+    three = depth is not None
+    phi_in, phi_bed = (PHI_IN_3D, PHI_BED_3D) if three else (PHI_IN, PHI_BED)
     g = geometry(scale, slot_width, R)
-    times, values, A = knots(g, t8)
-    rho = 1720.0
+    times, values, A = knots(g, t8, phi_in, phi_bed)
+    rho = 2100.0 if three else 1720.0
     if v_max is None:
         v_max = max(values) + math.sqrt(2 * G * g["H"]) + 1.0
     reg = regions(g)
@@ -127,14 +165,23 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append(f"# Scale {scale:g} of the paper's chamber: W = {g['W']:.4g} m, H = {g['H']:.4g} m, slot {g['Ws']:.4g} m at "
                  f"x = {g['x0']:.4g}..{g['x1']:.4g}; ribs {g['rib_len']:.4g} m deep, {g['rib_thick']:.4g} m thick, bottoms at "
                  f"{', '.join(f'{b:.4g}' for b in g['rib_bottoms'])} m.\n")
-    lines.append(f"# Inlet ({pressure}): mass balance phi_in v W_s t8 = phi_bed A with t8 = {t8:.4g} s, phi_in = {PHI_IN:.4f}, "
-                 f"phi_bed = {PHI_BED}, areas A1..A4 = {', '.join(f'{a:.5g}' for a in A)} m^2 -> v = {values[0]:.4g} m/s.\n")
+    lines.append(f"# Inlet ({pressure}): mass balance phi_in v W_s t8 = phi_bed A with t8 = {t8:.4g} s, phi_in = {phi_in:.4f}, "
+                 f"phi_bed = {phi_bed}, areas A1..A4 = {', '.join(f'{a:.5g}' for a in A)} m^2 -> v = {values[0]:.4g} m/s.\n")
     for c in extra_comment:
         lines.append(f"# {c}\n")
-    lines.append("dimension: 2\n")
-    lines.append(f"domain: {{lo: [{-0.01 * scale:.4g}, {-0.01 * scale:.4g}], hi: [{g['W'] + 0.01 * scale:.4g}, {g['H'] + g['neck'] + 0.01 * scale:.4g}]}}\n")
+    if three:
+        lines.append(f"# 3-D slice: depth D = {depth:.4g} m = {depth / (2 * R):.3g} diameters, periodic in z, a central slice of the 0.60 m deep\n")
+        lines.append("# chamber; the paper's slot (0.54 m deep, centred) spans all of it. Walls: rectangles spanning z = -2R..D + 2R.\n")
+        n_full = phi_bed * sum(A) * depth / (4.0 / 3.0 * math.pi * R ** 3)
+        lines.append(f"# Filled chamber: phi_bed A D / (4/3 pi R^3) = {n_full:.4g} spheres.\n")
+        lines.append("dimension: 3\n")
+        lines.append(f"domain: {{lo: [{-0.01 * scale:.4g}, {-0.01 * scale:.4g}, 0], hi: [{g['W'] + 0.01 * scale:.4g}, "
+                     f"{g['H'] + g['neck'] + 0.01 * scale:.4g}, {depth:.5g}], periodic: [false, false, true]}}\n")
+    else:
+        lines.append("dimension: 2\n")
+        lines.append(f"domain: {{lo: [{-0.01 * scale:.4g}, {-0.01 * scale:.4g}], hi: [{g['W'] + 0.01 * scale:.4g}, {g['H'] + g['neck'] + 0.01 * scale:.4g}]}}\n")
     lines.append(f"time: {{end: {end:.4g}, dt: auto, max_impact_speed: {v_max:.3g}, collision_steps: {collision_steps}}}\n")
-    lines.append("gravity: [0, -9.82]\n")
+    lines.append("gravity: [0, -9.82, 0]\n" if three else "gravity: [0, -9.82]\n")
     lines.append(f"seed: {seed}\n")
     lines.append("materials:\n")
     lines.append(f"  sand: {{youngs_modulus: {E:.4g}, poisson_ratio: 0.3, density: {rho:g}}}\n")
@@ -144,22 +191,25 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append(f"  - {{materials: [sand, sand], restitution: 0.01, friction: {mu_s:g}, rolling_friction: 0.3, cohesion_energy: {W_pp:.4g}}}\n")
     lines.append("  - {materials: [sand, steel], restitution: 0.01, friction: 0.35}\n")
     lines.append("walls:\n")
-    lines.append(walls_2d(g))
+    lines.append(walls_3d(g, -2 * R, depth + 2 * R) if three else walls_2d(g))
     y_in = g["H"] + 0.5 * g["neck"]
     lines.append("sources:\n")
     lines.append("  - type: slot\n    name: shot\n    material: sand\n")
     lines.append(f"    radius: {R:.4g}\n")
-    lines.append(f"    from: [{g['x0'] + R * 1.05:.5g}, {y_in:.5g}]\n    to: [{g['x1'] - R * 1.05:.5g}, {y_in:.5g}]\n")
-    lines.append("    direction: [0, -1]\n")
+    zc = ", 0" if three else ""
+    lines.append(f"    from: [{g['x0'] + R * 1.05:.5g}, {y_in:.5g}{zc}]\n    to: [{g['x1'] - R * 1.05:.5g}, {y_in:.5g}{zc}]\n")
+    if three:
+        lines.append(f"    depth: [0, {depth:.5g}]\n")
+    lines.append(f"    direction: [0, -1{zc}]\n")
     lines.append(f"    speed: {{times: {vec(times)}, values: {vec(values)}}}\n")
-    lines.append(f"    packing_fraction: {PHI_IN:.4f}\n")
+    lines.append(f"    packing_fraction: {phi_in:.4f}\n")
     lines.append("    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}\n")
     lines.append(f"    end: {end:.4g}\n    seed: {seed}\n")
     lines.append("probes:\n  regions:\n")
     for k, (lo, hi) in reg.items():
         lines.append(f"    {k}: {{lo: {vec(lo)}, hi: {vec(hi)}}}\n")
     lines.append("  filling:\n")
-    lines.append(f"    sample_every: {max(0.005, end / 200):.3g}\n    packing_reference: {PHI_BED}\n    robust_fraction: 0.10\n")
+    lines.append(f"    sample_every: {max(0.005, end / 200):.3g}\n    packing_reference: {phi_bed}\n    robust_fraction: 0.10\n")
     lines.append("    events:\n")
     ev = [("t1", "cavity1"), ("t2", "corner1"), ("t3", "cavity2"), ("t4", "corner2"), ("t5", "cavity3"),
           ("t6", "corner3"), ("t7", "cavity4")]
@@ -174,8 +224,105 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append(f"output: {{thermo_every: {thermo_every}, final_state: true")
     if snapshot_every:
         lines.append(f", snapshot_every: {snapshot_every}")
+    if checkpoint_minutes:
+        lines.append(f", checkpoint_wall_minutes: {checkpoint_minutes:g}, keep_checkpoints: 3")
     lines.append("}\n")
     return "".join(lines)
+
+
+# 3-D periodic slices (seed paper Section 5.2: "a 3-D slice simulation ... applying a periodic boundary in the
+# z-direction"). The slice depths are parameters; each is at least 5 diameters.
+DEPTH_FAST_3D = 0.025     # m: fast preset, R = 2.5 mm -> 5 diameters
+DEPTH_MINI_3D = 0.020     # m: quarter-scale mini, R = 2 mm -> 5 diameters
+MILLION_N = 1.0e6         # the headline slice holds more than this many R = 1 mm spheres when full
+MILLION_CKPT_MIN = 30     # checkpoint every this many wall-clock minutes
+RATE_PER_CORE = 5.0e6     # particle-steps / s / core: bench/README.md (bed32k, dense cohesive bed), for the cost estimate
+W3D = 0.3                 # Table 3, 3-D cohesion at R = 1 mm
+
+
+def million_depth(R=0.001):
+    """The smallest whole-mm depth with 5 % margin whose filled chamber holds more than MILLION_N spheres."""
+    A = sum(areas(geometry(1.0, None, R)))
+    d_min = MILLION_N * (4.0 / 3.0 * math.pi * R ** 3) / (PHI_BED_3D * A)
+    return math.ceil(1.05 * d_min * 1e3) / 1e3, d_min, A
+
+
+def time_step_estimate(R, rho, E, v_max, nu=0.3, dt_fraction=0.25, collision_steps=20, alpha=10.75, E_wall=2.0e11):
+    """The engine's dt: auto (src/engine/timestep.cpp) for spheres of one size against each other and a steel wall:
+    min(dt_fraction Rayleigh, Hertz duration / collision_steps, R / (10 v), dashpot m / gamma at the undamped
+    peak overlap); alpha = 10.75 is the dashpot for e = 0.01 with clipped tension. `sandshot check` prints it."""
+    G_mod = E / (2 * (1 + nu))
+    t_ray = math.pi * R * math.sqrt(rho / G_mod) / (0.1631 * nu + 0.8766)
+    m = 4.0 / 3.0 * math.pi * rho * R ** 3
+    lims = [dt_fraction * t_ray, R / (10 * v_max)]
+    for e_eq, r_eq, m_eq in ((E / (2 * (1 - nu ** 2)), R / 2, m / 2),
+                             (1 / ((1 - nu ** 2) / E + (1 - nu ** 2) / E_wall), R, m)):
+        dmax = (15 * m_eq * v_max ** 2 / (16 * e_eq * math.sqrt(r_eq))) ** 0.4
+        lims.append(2.94326 * dmax / v_max / collision_steps)
+        k = 4.0 / 3.0 * e_eq * math.sqrt(r_eq)
+        lims.append(m_eq / (alpha * math.sqrt(m_eq * k) * dmax ** 0.25))
+    return min(lims)
+
+
+def cases_3d():
+    written = []
+    R_paper = 0.001
+    for p, t8 in T8.items():
+        # Fast 3-D preset: R = 2.5 mm as the 2-D fast; E by the 5 % overlap rule for spheres; W_pp = 0.3 (R / 1 mm)^2.
+        R, D = 0.0025, DEPTH_FAST_3D
+        g = geometry(1.0, None, R)
+        v = knots(g, t8, PHI_IN_3D, PHI_BED_3D)[1][0]
+        v_max = v + math.sqrt(2 * G * g["H"]) + 1.0
+        E = fast_youngs_modulus_3d(R, 2100.0, v_max)
+        W = W3D * (R / R_paper) ** 2
+        txt = case_text(f"chamber_3d_fast_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, FAST preset (R = 2.5 mm, E = {E:.3g} Pa, D = {D * 1e3:g} mm)",
+                        1.0, R, float(f"{E:.3g}"), W, 0.5, t8, p, t8 + 0.15,
+                        [f"FAST: E sized for a 5 % sphere-sphere overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
+                         f"W_pp = 0.3 (R / 1 mm)^2 = {W:.4g} J/m^2 (Table 3's 3-D W at the paper's R, Bond-number scaling); density 2100 (Table 2, 3-D)."],
+                        v_max=v_max, thermo_every=20000, depth=D)
+        written.append((f"chamber_3d_fast_{p}.yaml", txt))
+        # Headline: the paper's material (Tables 2-3, R = 1 mm, E = 17 GPa) in a slice deep enough for > 1e6 spheres.
+        R = R_paper
+        D, d_min, A = million_depth(R)
+        g = geometry(1.0, None, R)
+        v = knots(g, t8, PHI_IN_3D, PHI_BED_3D)[1][0]
+        v_max = v + math.sqrt(2 * G * g["H"]) + 1.0
+        end = t8 + 0.15
+        n_full = PHI_BED_3D * A * D / (4.0 / 3.0 * math.pi * R ** 3)
+        dt = time_step_estimate(R, 2100.0, 1.7e10, v_max)
+        steps = end / dt
+        n_avg = n_full * (end - t8 / 2) / end
+        core_h = n_avg * steps / RATE_PER_CORE / 3600
+        txt = case_text(f"chamber_3d_million_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, HEADLINE (paper material, > 1e6 spheres)",
+                        1.0, R, 1.7e10, W3D, 0.5, t8, p, end,
+                        [f"HEADLINE jobscript case: Tables 2-3 (R = 1 mm, E = 17 GPa, W_pp = 0.3, density 2100). Depth: N > {MILLION_N:.0e} needs",
+                         f"D > N (4/3 pi R^3) / (phi_bed A) = {d_min * 1e3:.2f} mm (A = {A:.4g} m^2, phi_bed = {PHI_BED_3D}); D = {D * 1e3:g} mm (5 % margin,",
+                         f"whole mm) holds {n_full:.4g} spheres when full.",
+                         "COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling",
+                         f"to t8, then full), r = particle-steps / s / core ({RATE_PER_CORE:.0e} on the dense cohesive bed, bench/README.md; the",
+                         f"dilute jet is cheaper, load imbalance dearer). Here: N_full = {n_full:.4g}, t_end = {end:.3g} s, dt ~ {dt:.3g} s",
+                         f"(`sandshot check` prints the engine's), {steps:.3g} steps, N_avg = {n_avg:.3g} -> ~{core_h:.0f} core-hours",
+                         f"(~{core_h / 64:.0f} h on 64 cores at perfect scaling). Memory: ~1-2 kB per particle (bench/README.md).",
+                         f"Checkpoints every {MILLION_CKPT_MIN} wall-clock minutes (keep 3); run it as a restart chain, e.g.",
+                         f"jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_{p}.yaml --jobs 4 --nodes 1",
+                         "--ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest."],
+                        v_max=v_max, thermo_every=20000, depth=D, checkpoint_minutes=MILLION_CKPT_MIN)
+        written.append((f"chamber_3d_million_{p}.yaml", txt))
+    # Quarter-scale mini (the 2-D mini's slice): R = 2 mm, 20 mm slot, 3 m/s inlet.
+    R, scale, v_in, slot, D = 0.002, 0.25, 3.0, 0.02, DEPTH_MINI_3D
+    g = geometry(scale, slot, R)
+    A = sum(areas(g))
+    t8_mini = PHI_BED_3D * A / (PHI_IN_3D * g["Ws"] * v_in)
+    v_max = v_in + math.sqrt(2 * G * g["H"]) + 1.0
+    E = fast_youngs_modulus_3d(R, 2100.0, v_max)
+    W = W3D * (R / R_paper) ** 2
+    txt = case_text("chamber_3d_mini", f"Quarter-scale DISAMATIC chamber with a 20 mm slot, 3-D periodic slice D = {D * 1e3:g} mm (the 2-D mini's slice)",
+                    scale, R, float(f"{E:.3g}"), W, 0.5, t8_mini, f"{v_in} m/s inlet", t8_mini + 0.12,
+                    [f"A study variant, not a paper preset: quarter scale, R = 2 mm, inlet {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
+                     f"E = {E:.3g} Pa for a 5 % sphere overlap at {v_max:.3g} m/s, W_pp = 0.3 (R / 1 mm)^2 = {W:.3g} J/m^2 (Bond-number scaling)."],
+                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, depth=D)
+    written.append(("chamber_3d_mini.yaml", txt))
+    return written
 
 
 def main():
@@ -214,6 +361,7 @@ def main():
                      f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling)."],
                     v_max=v_max, thermo_every=20000, seed=3, slot_width=slot)
     written.append(("chamber_2d_mini.yaml", txt))
+    written += cases_3d()
     os.makedirs(OUT, exist_ok=True)
     for fname, txt in written:
         with open(os.path.join(OUT, fname), "w") as f:
