@@ -11,7 +11,7 @@
 # to t8, then full), r = particle-steps / s / core (5e+06 on the dense cohesive bed, bench/README.md; the
 # dilute jet is cheaper, load imbalance dearer). Here: N_full = 1.084e+06, t_end = 0.79 s, dt ~ 1.51e-07 s
 # (`sandshot check` prints the engine's), 5.23e+06 steps, N_avg = 6.45e+05 -> ~187 core-hours
-# (~3 h on 64 cores at perfect scaling). Memory: ~1-2 kB per particle (bench/README.md).
+# (~3 h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).
 # Checkpoints every 30 wall-clock minutes (keep 3); run it as a restart chain, e.g.
 # jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_3.0bar.yaml --jobs 4 --nodes 1
 # --ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest.

@@ -8,6 +8,14 @@ reconstruction, documented in cases/README.md "DISAMATIC chamber"; change it her
 
     /usr/bin/python3 cases/tools/make_chamber.py            # rewrites cases/disamatic/*.yaml
 
+2-D: chamber_2d_*.yaml (polylines). 3-D periodic slices (Section 5.2, "a 3-D slice simulation"):
+chamber_3d_fast_*.yaml (R = 2.5 mm, D = DEPTH_FAST_3D), chamber_3d_mini.yaml (the quarter-scale mini, D =
+DEPTH_MINI_3D) and chamber_3d_million_*.yaml (the paper's material in a slice holding > 1e6 spheres, with a
+cost estimate in its header). Walls are rectangles (polygons) spanning the depth and 2R beyond it; the slice
+is a central one, so the paper's slot (0.54 of the 0.60 m depth, centred) spans all of it (`depth: [0, D]`).
+3-D uses density 2100, W_pp = 0.3 (R / 1 mm)^2 (Table 3), hexagonal close packing of the stream (0.7405) and a
+settled bed of 0.60.
+
 Inlet knots (Section 5.3): v_i = A_i / (dt_i W_s) from the filled areas A_1..A_4 and the intervals
 (t2, t4 - t2, t6 - t4, t8 - t6). The text gives only t8, so we use mass balance over the whole shot,
 phi_in v W_s t8 = phi_bed A_total, and split t2, t4, t6 in proportion to the cumulative areas (a
@@ -302,7 +310,7 @@ def cases_3d():
                          f"to t8, then full), r = particle-steps / s / core ({RATE_PER_CORE:.0e} on the dense cohesive bed, bench/README.md; the",
                          f"dilute jet is cheaper, load imbalance dearer). Here: N_full = {n_full:.4g}, t_end = {end:.3g} s, dt ~ {dt:.3g} s",
                          f"(`sandshot check` prints the engine's), {steps:.3g} steps, N_avg = {n_avg:.3g} -> ~{core_h:.0f} core-hours",
-                         f"(~{core_h / 64:.0f} h on 64 cores at perfect scaling). Memory: ~1-2 kB per particle (bench/README.md).",
+                         f"(~{core_h / 64:.0f} h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).",
                          f"Checkpoints every {MILLION_CKPT_MIN} wall-clock minutes (keep 3); run it as a restart chain, e.g.",
                          f"jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_{p}.yaml --jobs 4 --nodes 1",
                          "--ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest."],
