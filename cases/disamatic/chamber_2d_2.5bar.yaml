@@ -21,6 +21,7 @@ walls:
   - {type: polyline, name: chamber, material: steel, points: [[0.22, 0.5], [0, 0.5], [0, 0], [0.48, 0], [0.48, 0.5], [0.26, 0.5]]}
   - {type: polyline, name: slot_left, material: steel, points: [[0.22, 0.5], [0.22, 0.53]]}
   - {type: polyline, name: slot_right, material: steel, points: [[0.26, 0.5], [0.26, 0.53]]}
+  - {type: polyline, name: slot_cap, material: steel, points: [[0.22, 0.53], [0.26, 0.53]]}
   - {type: polyline, name: rib1, material: steel, closed: true, points: [[0.42, 0.1], [0.48, 0.1], [0.48, 0.12], [0.42, 0.12]]}
   - {type: polyline, name: rib2, material: steel, closed: true, points: [[0.42, 0.2], [0.48, 0.2], [0.48, 0.22], [0.42, 0.22]]}
   - {type: polyline, name: rib3, material: steel, closed: true, points: [[0.42, 0.3], [0.48, 0.3], [0.48, 0.32], [0.42, 0.32]]}
@@ -43,9 +44,9 @@ probes:
     cavity2: {lo: [0.42, 0.12], hi: [0.48, 0.2]}
     cavity3: {lo: [0.42, 0.22], hi: [0.48, 0.3]}
     cavity4: {lo: [0.42, 0.32], hi: [0.48, 0.5]}
-    corner1: {lo: [0.41, 0.09], hi: [0.42, 0.1]}
-    corner2: {lo: [0.41, 0.19], hi: [0.42, 0.2]}
-    corner3: {lo: [0.41, 0.29], hi: [0.42, 0.3]}
+    corner1: {lo: [0.42, 0.09], hi: [0.43, 0.1]}
+    corner2: {lo: [0.42, 0.19], hi: [0.43, 0.2]}
+    corner3: {lo: [0.42, 0.29], hi: [0.43, 0.3]}
     top_band: {lo: [0, 0.48], hi: [0.48, 0.5]}
     chamber: {lo: [0, 0], hi: [0.48, 0.5]}
   filling:

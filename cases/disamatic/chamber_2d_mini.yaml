@@ -22,6 +22,7 @@ walls:
   - {type: polyline, name: chamber, material: steel, points: [[0.05, 0.125], [0, 0.125], [0, 0], [0.12, 0], [0.12, 0.125], [0.07, 0.125]]}
   - {type: polyline, name: slot_left, material: steel, points: [[0.05, 0.125], [0.05, 0.141]]}
   - {type: polyline, name: slot_right, material: steel, points: [[0.07, 0.125], [0.07, 0.141]]}
+  - {type: polyline, name: slot_cap, material: steel, points: [[0.05, 0.141], [0.07, 0.141]]}
   - {type: polyline, name: rib1, material: steel, closed: true, points: [[0.105, 0.025], [0.12, 0.025], [0.12, 0.03], [0.105, 0.03]]}
   - {type: polyline, name: rib2, material: steel, closed: true, points: [[0.105, 0.05], [0.12, 0.05], [0.12, 0.055], [0.105, 0.055]]}
   - {type: polyline, name: rib3, material: steel, closed: true, points: [[0.105, 0.075], [0.12, 0.075], [0.12, 0.08], [0.105, 0.08]]}
@@ -44,9 +45,9 @@ probes:
     cavity2: {lo: [0.105, 0.03], hi: [0.12, 0.05]}
     cavity3: {lo: [0.105, 0.055], hi: [0.12, 0.075]}
     cavity4: {lo: [0.105, 0.08], hi: [0.12, 0.125]}
-    corner1: {lo: [0.095, 0.015], hi: [0.105, 0.025]}
-    corner2: {lo: [0.095, 0.04], hi: [0.105, 0.05]}
-    corner3: {lo: [0.095, 0.065], hi: [0.105, 0.075]}
+    corner1: {lo: [0.105, 0.015], hi: [0.115, 0.025]}
+    corner2: {lo: [0.105, 0.04], hi: [0.115, 0.05]}
+    corner3: {lo: [0.105, 0.065], hi: [0.115, 0.075]}
     top_band: {lo: [0, 0.113], hi: [0.12, 0.125]}
     chamber: {lo: [0, 0], hi: [0.12, 0.125]}
   filling:

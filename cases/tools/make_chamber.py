@@ -83,6 +83,8 @@ def walls_2d(g):
     W, H, x0, x1, n = g["W"], g["H"], g["x0"], g["x1"], g["neck"]
     s = polyline("chamber", [(x0, H), (0, H), (0, 0), (W, 0), (W, H), (x1, H)])
     s += polyline("slot_left", [(x0, H), (x0, H + n)]) + polyline("slot_right", [(x1, H), (x1, H + n)])
+    # CHOICE: the neck is capped above the inlet (the hopper's sand column): nothing leaves upwards.
+    s += polyline("slot_cap", [(x0, H + n), (x1, H + n)])
     for k, b in enumerate(g["rib_bottoms"]):
         t = b + g["rib_thick"]
         s += polyline(f"rib{k + 1}", [(g["tip"], b), (W, b), (W, t), (g["tip"], t)], closed=True)
@@ -90,8 +92,8 @@ def walls_2d(g):
 
 
 def regions(g):
-    """Probe regions: cavities (t1, t3, t5, t7), 10 x 10 mm corner boxes just outside each rib's lower
-    tip corner (t2, t4, t6), the top band (t8) and the whole chamber."""
+    """Probe regions: cavities (t1, t3, t5, t7), 10 x 10 mm corner boxes in each cavity under its rib's
+    tip (t2, t4, t6), the top band (t8) and the whole chamber."""
     W, H, tip, box = g["W"], g["H"], g["tip"], g["box"]
     bottoms, th = g["rib_bottoms"], g["rib_thick"]
     r = {}
@@ -100,7 +102,9 @@ def regions(g):
     for k in range(4):
         r[f"cavity{k + 1}"] = ([tip, lows[k]], [W, highs[k]])
     for k, b in enumerate(bottoms):
-        r[f"corner{k + 1}"] = ([tip - box, b - box], [tip, b])
+        # Inside cavity k, under the rib's tip: the sand must be in the cavity before it can reach the
+        # corner, so t1 <= t2, t3 <= t4, t5 <= t6 hold by construction (the paper's Fig. 13 boxes).
+        r[f"corner{k + 1}"] = ([tip, b - box], [tip + box, b])
     band = max(0.04 * H, 6 * g["R"])  # CHOICE: t8 = this band under the roof (20 mm at full scale) 80 % full
     r["top_band"] = ([0.0, H - band], [W, H])
     r["chamber"] = ([0.0, 0.0], [W, H])
