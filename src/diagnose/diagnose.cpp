@@ -437,15 +437,41 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
                 }());
 
   // 1. All runs of the study in one batch: the base ensemble and each effect's design points.
+  // Each logical run is one physical run per condition (the distinct `set:` lists of the observations,
+  // e.g. the three pressures of the shot); a component takes its value from its condition's run.
+  std::vector<std::vector<std::string>> conditions;
+  std::vector<std::size_t> condition_of(comps.size());
+  for (std::size_t i = 0; i < comps.size(); ++i) {
+    const auto& c = obs.find(comps[i].observation)->set;
+    auto it = std::find(conditions.begin(), conditions.end(), c);
+    if (it == conditions.end()) it = conditions.insert(conditions.end(), c);
+    condition_of[i] = static_cast<std::size_t>(it - conditions.begin());
+  }
+  const std::size_t n_cond = conditions.size();
   std::vector<RunRequest> requests;
   const auto add = [&](const std::string& dir, std::vector<std::string> sets, int k, const std::string& label) {
-    RunRequest r;
-    r.dir = runs_root + "/" + dir;
-    r.sets = o.sets;
-    r.sets.insert(r.sets.end(), sets.begin(), sets.end());
-    for (const auto& s : seed_sets(keys, o.seed_base, k)) r.sets.push_back(s);
-    r.label = label;
-    requests.push_back(r);
+    std::vector<RunRequest> made;
+    for (std::size_t c = 0; c < n_cond; ++c) {
+      RunRequest r;
+      r.dir = runs_root + "/" + dir + (n_cond > 1 ? "/c" + std::to_string(c) : "");
+      r.sets = o.sets;
+      r.sets.insert(r.sets.end(), conditions[c].begin(), conditions[c].end());
+      r.sets.insert(r.sets.end(), sets.begin(), sets.end());
+      for (const auto& s : seed_sets(keys, o.seed_base, k)) r.sets.push_back(s);
+      r.label = label + (n_cond > 1 ? " condition " + std::to_string(c) : "");
+      made.push_back(r);
+      requests.push_back(r);
+    }
+    return made;
+  };
+  // Logical runs from physical results (n_cond consecutive results each).
+  const auto logical = [&](const std::vector<RunObservables>& res, std::size_t first_logical) {
+    const std::size_t at0 = first_logical * n_cond;
+    std::vector<double> v(comps.size());
+    std::vector<std::vector<double>> per;
+    for (std::size_t c = 0; c < n_cond; ++c) per.push_back(simulated_components(comps, res[at0 + c]));
+    for (std::size_t i = 0; i < comps.size(); ++i) v[i] = per[condition_of[i]][i];
+    return v;
   };
   for (int k = 0; k < o.ensemble; ++k) add("base/seed" + std::to_string(k), {}, k, "base seed " + std::to_string(k));
   std::vector<std::vector<double>> thetas;
@@ -469,11 +495,11 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
         add(e->name + "/p" + std::to_string(p) + "_seed" + std::to_string(k), effect_sets(*e, t[p]), k,
             e->name + " " + e->parameter + "=" + num(t[p]) + " seed " + std::to_string(k));
   }
-  say(comm, std::to_string(requests.size()) + " runs (base ensemble " + std::to_string(o.ensemble) + ", " +
+  say(comm, std::to_string(requests.size()) + " runs (" + std::to_string(n_cond) + " condition(s) x: base ensemble " + std::to_string(o.ensemble) + ", " +
                 std::to_string(o.design) + " values x " + std::to_string(o.repeats) + " seeds per effect)");
   const auto results = run_requests(o.case_file, requests, comm, o.ranks_per_run);
   std::vector<std::vector<double>> sim;
-  for (const auto& r : results) sim.push_back(simulated_components(comps, r));
+  for (std::size_t l = 0; l < results.size() / n_cond; ++l) sim.push_back(logical(results, l));
 
   // 2. Noise: the base ensemble's spread, floored by the run-to-run spread pooled over every design
   //    point (more runs, so a chance agreement of the few base members cannot shrink sigma).
@@ -542,9 +568,9 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     for (std::size_t v = 0; v < n_verify; ++v) {
       const auto& r = er[order[v]];
       for (int k = 0; k < std::max(2, o.repeats); ++k)
-        add(r.spec->name + "/fit_seed" + std::to_string(k), effect_sets(*r.spec, r.fit.theta), k,
-            r.spec->name + " fitted " + num(r.fit.theta) + " seed " + std::to_string(k)),
-            vreq.push_back(requests.back());
+        for (const auto& q : add(r.spec->name + "/fit_seed" + std::to_string(k), effect_sets(*r.spec, r.fit.theta), k,
+                                 r.spec->name + " fitted " + num(r.fit.theta) + " seed " + std::to_string(k)))
+          vreq.push_back(q);
     }
   // Pair of the two best singles (additive surrogate), verified likewise.
   bool have_pair = false;
@@ -559,14 +585,15 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     auto sets = effect_sets(*a.spec, pair.theta_a);
     for (const auto& s : effect_sets(*b.spec, pair.theta_b)) sets.push_back(s);
     for (int k = 0; k < std::max(2, o.repeats); ++k)
-      add("pair/fit_seed" + std::to_string(k), sets, k, pair_name + " fitted seed " + std::to_string(k)), vreq.push_back(requests.back());
+      for (const auto& q : add("pair/fit_seed" + std::to_string(k), sets, k, pair_name + " fitted seed " + std::to_string(k)))
+        vreq.push_back(q);
   }
   std::vector<RunObservables> vres;
   if (!vreq.empty()) vres = run_requests(o.case_file, vreq, comm, o.ranks_per_run);
   std::size_t vat = 0;
   const auto verified_gaps = [&](int count) {
     std::vector<std::vector<double>> runs;
-    for (int k = 0; k < count; ++k) runs.push_back(simulated_components(comps, vres[vat++]));
+    for (int k = 0; k < count; ++k) runs.push_back(logical(vres, vat++));
     return gaps(comps, ensemble_stats(runs), floor);
   };
   std::vector<Candidate> candidates;

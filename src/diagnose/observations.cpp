@@ -94,7 +94,7 @@ Observations load_observations(const std::string& path) {
   const YAML::Node items = root["observables"];
   if (!items || !items.IsMap() || items.size() == 0) fail(path, "observables", "expected a non-empty map of named observables");
   static const std::set<std::string> item_keys = {"value", "unit", "uncertainty", "x", "t", "observable", "region",
-                                                  "n", "source", "uncertainty_basis", "case", "note"};
+                                                  "n", "source", "uncertainty_basis", "case", "note", "set"};
   for (const auto& kv : items) {
     Observation o;
     o.name = kv.first.as<std::string>();
@@ -113,6 +113,13 @@ Observations load_observations(const std::string& path) {
     o.region = m["region"] ? m["region"].as<std::string>() : o.name;
     if (m["source"]) o.note = m["source"].as<std::string>();
     if (m["note"]) o.note = m["note"].as<std::string>();
+    if (m["set"]) {
+      if (!m["set"].IsSequence()) fail(path, key + ".set", "expected a sequence of key=value case overrides");
+      for (const auto& a : m["set"]) {
+        o.set.push_back(a.as<std::string>());
+        if (o.set.back().find('=') == std::string::npos) fail(path, key + ".set", "'" + o.set.back() + "' is not key=value");
+      }
+    }
     if (m["x"] || m["t"]) {
       o.kind = m["x"] ? Kind::profile : Kind::series;
       o.coordinates = numbers(m["x"] ? m["x"] : m["t"], path, key + (m["x"] ? ".x" : ".t"));
@@ -166,6 +173,11 @@ void write_observations(const std::string& path, const Observations& obs, const 
       s << "    value: " << list(o.values) << "\n    uncertainty: " << list(o.uncertainties) << "\n";
     }
     if (!o.note.empty()) s << "    note: " << quoted(o.note) << "\n";
+    if (!o.set.empty()) {
+      s << "    set: [";
+      for (std::size_t i = 0; i < o.set.size(); ++i) s << (i ? ", " : "") << quoted(o.set[i]);
+      s << "]\n";
+    }
   }
   const std::string tmp = path + ".tmp";
   {

@@ -23,6 +23,7 @@ struct Observation {
   std::vector<double> uncertainties;  // one standard uncertainty per value
   std::string region;               // where it is measured (cavity1, rib corner 2, pile...); default: the name
   std::string note;                 // source / uncertainty basis, free text
+  std::vector<std::string> set;     // the condition: case overrides under which it was measured (e.g. the pressure's inlet)
 };
 
 struct Observations {
