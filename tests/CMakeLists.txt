@@ -16,6 +16,22 @@ sandshot_set_warnings(sandshot_unit_tests)
 target_compile_definitions(sandshot_unit_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(sandshot_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
+# Sources (tests/unit/test_sources.cpp): the slot inlet and radius distributions; small 1-rank
+# simulations (MPI initialised by mpi_gtest_main, run without mpirun).
+add_executable(sandshot_source_tests
+  support/mpi_gtest_main.cpp
+  unit/test_sources.cpp
+)
+target_link_libraries(sandshot_source_tests PRIVATE sandshot_lib GTest::gtest)
+target_include_directories(sandshot_source_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+sandshot_set_warnings(sandshot_source_tests)
+gtest_discover_tests(sandshot_source_tests PROPERTIES LABELS unit TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+# The same at 2 ranks (the blocked points are reduced over ranks; the counts must not change).
+add_test(NAME source_tests_np2
+         COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:sandshot_source_tests>)
+set_tests_properties(source_tests_np2 PROPERTIES LABELS mpi TIMEOUT 300
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
 # Shell-level checks of .ci/*, jobscripts/*.sh and bench/*/*.sh (shellcheck, bash -n); see tests/scripts/.
 add_test(NAME shell_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_shell.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(shell_scripts PROPERTIES LABELS unit)

@@ -6,7 +6,12 @@
 namespace sandshot::cases {
 
 StandardCaseHooks::StandardCaseHooks(const io::CaseConfig& config) {
-  for (const auto& s : config.sources) sources_.push_back(std::make_unique<LineSource>(s, config));
+  for (const auto& s : config.sources) {
+    if (s.kind == "slot")
+      slots_.push_back(std::make_unique<SlotSource>(s, config));
+    else
+      sources_.push_back(std::make_unique<LineSource>(s, config));
+  }
   if (config.probes.pile.enabled) pile_.emplace(config.probes.pile);
   if (config.stop.at_rest.enabled) at_rest_.emplace(config.stop.at_rest);
 }
@@ -14,6 +19,7 @@ StandardCaseHooks::StandardCaseHooks(const io::CaseConfig& config) {
 void StandardCaseHooks::attach(engine::Simulation& sim) {
   initial_ = sim.global_count();
   for (auto& s : sources_) s->attach(sim);
+  for (auto& s : slots_) s->attach(sim);
   if (pile_) pile_->attach(sim);
   if (at_rest_) at_rest_->attach(sim);
 }
@@ -21,11 +27,14 @@ void StandardCaseHooks::attach(engine::Simulation& sim) {
 std::size_t StandardCaseHooks::injected() const {
   std::size_t n = 0;
   for (const auto& s : sources_) n += s->injected();
+  for (const auto& s : slots_) n += s->injected();
   return n;
 }
 
 bool StandardCaseHooks::sources_finished() const {
   for (const auto& s : sources_)
+    if (!s->finished()) return false;
+  for (const auto& s : slots_)
     if (!s->finished()) return false;
   return true;
 }
@@ -47,7 +56,18 @@ std::string StandardCaseHooks::observables_json(const engine::Simulation& sim) {
     sep();
     s << json_scalar("injected_" + src->config().name, static_cast<double>(src->injected()), "1");
   }
-  if (!sources_.empty()) {
+  for (const auto& src : slots_) {
+    const std::string& name = src->config().name;
+    sep();
+    s << json_scalar("injected_" + name, static_cast<double>(src->injected()), "1");
+    sep();
+    s << json_scalar("inlet_expected_" + name, src->expected(sim.time()), "1");  // integral of n_dot
+    sep();
+    s << json_scalar("inlet_deficit_" + name, static_cast<double>(src->deficit()), "1");
+    sep();
+    s << json_scalar("inlet_short_rows_" + name, static_cast<double>(src->short_rows()), "1");
+  }
+  if (!sources_.empty() || !slots_.empty()) {
     sep();
     s << json_scalar("particles_injected", static_cast<double>(injected()), "1");
   }

@@ -2,16 +2,124 @@
 
 #include <mpi.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
 #include <stdexcept>
 
 namespace sandshot::cases {
+
+double standard_normal(SplitMix64& rng) {
+  const double u1 = rng.uniform_open(), u2 = rng.uniform();
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+double truncated_normal(SplitMix64& rng, double sd, double truncate) {
+  if (!(sd > 0)) return 0.0;
+  for (;;) {
+    const double z = sd * standard_normal(rng);
+    if (!(truncate > 0) || std::abs(z) <= truncate) return z;
+  }
+}
+
+double draw_radius(SplitMix64& rng, const io::RadiusDistribution& d, double fixed) {
+  if (d.kind == "uniform") return d.min + (d.max - d.min) * rng.uniform();
+  if (d.kind == "lognormal")
+    for (;;) {  // resample outside [min, max] (the case reader checks the interval holds >= 0.1 %)
+      const double r = d.median * std::exp(d.sigma * standard_normal(rng));
+      if (r >= d.min && r <= d.max) return r;
+    }
+  return fixed;
+}
+
+double radius_moment(const io::RadiusDistribution& d, double fixed, int k) {
+  if (d.kind == "uniform") return (std::pow(d.max, k + 1) - std::pow(d.min, k + 1)) / ((k + 1) * (d.max - d.min));
+  if (d.kind == "lognormal") {
+    const auto Phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+    const double a = std::log(d.min / d.median) / d.sigma, b = std::log(d.max / d.median) / d.sigma;
+    const double ks = k * d.sigma;
+    return std::pow(d.median, k) * std::exp(0.5 * ks * ks) * (Phi(b - ks) - Phi(a - ks)) / (Phi(b) - Phi(a));
+  }
+  return std::pow(fixed, k);
+}
+
+double speed_at(const io::SpeedTable& s, double t) {
+  const auto& T = s.times;
+  const auto& V = s.values;
+  if (T.empty()) return 0.0;
+  if (t <= T.front()) return V.front();
+  if (t >= T.back()) return V.back();
+  const std::size_t k =
+      static_cast<std::size_t>(std::upper_bound(T.begin(), T.end(), t) - T.begin());  // T[k-1] <= t < T[k]
+  const double f = (t - T[k - 1]) / (T[k] - T[k - 1]);
+  return V[k - 1] + f * (V[k] - V[k - 1]);
+}
+
+double speed_integral(const io::SpeedTable& s, double t0, double t1) {
+  if (!(t1 > t0)) return 0.0;
+  // Linear between consecutive break points (t0, the knots inside, t1): trapezoids are exact.
+  double sum = 0, a = t0, ua = speed_at(s, t0);
+  for (double knot : s.times) {
+    if (knot <= t0) continue;
+    if (knot >= t1) break;
+    const double uk = speed_at(s, knot);
+    sum += 0.5 * (knot - a) * (ua + uk);
+    a = knot;
+    ua = uk;
+  }
+  return sum + 0.5 * (t1 - a) * (ua + speed_at(s, t1));
+}
+
+// Particles a hook adds join the run at the next step's rebuild, but a checkpoint taken in this step
+// (right after its rebuild) holds only the particles already in: the seeds added in this step are kept
+// under "source.<name>.pending" with the step number, and a restart at that very step adds them again.
+void store_pending(engine::Simulation& sim, const std::string& name, const std::vector<engine::ParticleSeed>& seeds) {
+  auto& extra = sim.extra_state();
+  const std::string key = "source." + name + ".pending";
+  if (seeds.empty()) {
+    extra.erase(key);
+    return;
+  }
+  std::vector<double> v{static_cast<double>(sim.step_count()), static_cast<double>(seeds.size())};
+  for (const auto& sd : seeds) {
+    v.insert(v.end(), {sd.x.x(), sd.x.y(), sd.x.z(), sd.v.x(), sd.v.y(), sd.v.z(), sd.omega.x(), sd.omega.y(),
+                       sd.omega.z(), sd.radius, static_cast<double>(sd.material)});
+  }
+  extra[key] = std::move(v);
+}
+
+void restore_pending(engine::Simulation& sim, const std::string& name) {
+  const auto& extra = sim.extra_state();
+  const auto it = extra.find("source." + name + ".pending");
+  if (it == extra.end() || it->second.size() < 2 || static_cast<long>(it->second[0]) != sim.step_count()) return;
+  const auto& v = it->second;
+  const std::size_t n = static_cast<std::size_t>(v[1]);
+  if (v.size() != 2 + 11 * n) throw std::runtime_error("source '" + name + "': malformed pending state");
+  std::vector<engine::ParticleSeed> seeds(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* q = v.data() + 2 + 11 * i;
+    seeds[i].x = Vec3(q[0], q[1], q[2]);
+    seeds[i].v = Vec3(q[3], q[4], q[5]);
+    seeds[i].omega = Vec3(q[6], q[7], q[8]);
+    seeds[i].radius = q[9];
+    seeds[i].material = static_cast<int>(q[10]);
+  }
+  sim.add_particles(seeds);
+}
+
+double profile_factor(const io::SourceConfig& c, double s_over_w) {
+  if (c.profile != "power") return 1.0;
+  const double n = c.profile_exponent;
+  const double xi = std::clamp(std::abs(2.0 * s_over_w - 1.0), 0.0, 1.0);
+  return (n + 1.0) / n * (1.0 - std::pow(xi, n));
+}
 
 LineSource::LineSource(io::SourceConfig config, const io::CaseConfig& case_config) : c_(std::move(config)) {
   material_ = case_config.material_index(c_.material);
   dimension_ = case_config.dimension;
   // Auto: the time a particle at the injection speed needs to clear its own diameter (plus 10 %).
-  interval_ = c_.interval > 0 ? c_.interval : 2.2 * c_.radius / c_.velocity.norm();
+  interval_ = c_.interval > 0 ? c_.interval : 2.2 * c_.max_radius() / c_.velocity.norm();
   rng_.state = c_.seed * 0x2545F4914F6CDD1Dull + 0x632BE59BD9B4E019ull;
   next_round_ = c_.start;
 }
@@ -45,6 +153,7 @@ void LineSource::attach(engine::Simulation& sim) {
     next_round_ = s[3];
     rounds_ = static_cast<long>(s[4]);
     blocked_ = static_cast<long>(s[5]);
+    restore_pending(sim, c_.name);
   } else {
     save(sim);
   }
@@ -52,10 +161,18 @@ void LineSource::attach(engine::Simulation& sim) {
     throw std::runtime_error("source '" + c_.name + "': injection interval " + std::to_string(interval_) +
                              " s is shorter than two time steps (" + std::to_string(2.0 * sim.dt()) + " s)");
   sim.add_hook([this](engine::Simulation& s) {
-    if (finished() || s.time() + 1e-12 * interval_ < next_round_) return;
+    if (finished() || s.time() + 1e-12 * interval_ < next_round_) {
+      if (!added_now_.empty()) {
+        added_now_.clear();
+        store_pending(s, c_.name, added_now_);  // drops the entry
+      }
+      return;
+    }
+    added_now_.clear();
     round(s);
     while (next_round_ <= s.time()) next_round_ += interval_;
     save(s);
+    store_pending(s, c_.name, added_now_);
   });
 }
 
@@ -70,7 +187,7 @@ void LineSource::round(engine::Simulation& sim) {
   // A point is blocked when a particle (any rank's) overlaps a new particle there.
   std::vector<int> blocked(n, 0);
   const auto& p = sim.particles();
-  const double R = c_.radius;
+  const double R = c_.max_radius();  // the largest radius the distribution can draw (blocking checks)
   const Vec3 lo = pts.front().cwiseMin(pts.back()), hi = pts.front().cwiseMax(pts.back());
   for (std::size_t i = 0; i < p.n_local; ++i) {
     const Vec3& x = p.x[i];
@@ -98,7 +215,7 @@ void LineSource::round(engine::Simulation& sim) {
     engine::ParticleSeed s;
     s.x = pts[k];
     s.v = c_.velocity;
-    s.radius = R;
+    s.radius = draw_radius(rng_, c_.radius_distribution, c_.radius);  // no draw for a fixed radius
     s.material = material_;
     seeds.push_back(s);
   }
@@ -107,9 +224,265 @@ void LineSource::round(engine::Simulation& sim) {
     return;
   }
   sim.add_particles(seeds);
+  added_now_ = seeds;
   injected_ += seeds.size();
   (void)dimension_;
   (void)want;
+}
+
+// ---------------------------------------------------------------------------------------------
+// SlotSource
+
+namespace {
+constexpr double kSqrt3 = 1.7320508075688772;
+}
+
+SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_config) : c_(std::move(config)) {
+  material_ = case_config.material_index(c_.material);
+  dimension_ = case_config.dimension;
+  const Vec3 span = c_.to - c_.from;
+  width_ = span.norm();
+  es_ = span / width_;
+  area_ = dimension_ == 2 ? width_ : width_ * (c_.depth[1] - c_.depth[0]);
+  mean_measure_ = dimension_ == 2 ? M_PI * radius_moment(c_.radius_distribution, c_.radius, 2)
+                                  : 4.0 / 3.0 * M_PI * radius_moment(c_.radius_distribution, c_.radius, 3);
+  r_lattice_ = c_.max_radius();
+  h_ = dimension_ == 2 ? kSqrt3 * r_lattice_ : std::sqrt(8.0 / 3.0) * r_lattice_;
+  const Vec3& d = c_.direction;
+  if (dimension_ == 2) {
+    a1_ = Vec3(-d.y(), d.x(), 0.0);
+    a2_ = Vec3::Zero();
+  } else {
+    a1_ = (es_ - es_.dot(d) * d).normalized();
+    a2_ = d.cross(a1_);
+  }
+  rng_.state = c_.seed * 0x2545F4914F6CDD1Dull + 0x632BE59BD9B4E019ull;
+}
+
+double SlotSource::rate_at(double t) const {
+  if (t < c_.start || t > c_.end) return 0.0;
+  return c_.packing_fraction * speed_at(c_.speed, t) * area_ / mean_measure_;
+}
+
+double SlotSource::expected(double t) const {
+  return c_.packing_fraction * area_ / mean_measure_ * speed_integral(c_.speed, c_.start, std::min(t, c_.end));
+}
+
+std::vector<Vec3> SlotSource::row_points(long k) const {
+  // Slot coordinates (s across from `from`, z) of a triangular lattice of spacing 2R: 2-D rows
+  // alternate between s = R, 3R, ... and 2R, 4R, ...; 3-D layers stack A, B, C (FCC).
+  const double R = r_lattice_, tol = 1e-9 * R;
+  std::vector<Vec3> out;
+  const Vec3 origin = c_.from + R * c_.direction;
+  if (dimension_ == 2) {
+    for (double s = R * (1 + static_cast<double>(k % 2)); s <= width_ - R + tol; s += 2 * R)
+      out.push_back(origin + s * es_);
+    return out;
+  }
+  const double z0 = c_.depth[0], depth = c_.depth[1] - c_.depth[0];
+  const double m = static_cast<double>(k % 3);
+  const double shift_s = m * R, shift_z = m * R / kSqrt3;
+  const long jmax = static_cast<long>(depth / (kSqrt3 * R)) + 2;
+  const long imax = static_cast<long>(width_ / (2 * R)) + 2;
+  for (long j = -2; j <= jmax; ++j) {
+    const double z = R + shift_z + kSqrt3 * R * static_cast<double>(j);
+    if (z < R - tol || z > depth - R + tol) continue;
+    for (long i = -jmax - 3; i <= imax; ++i) {
+      const double s = R + shift_s + 2 * R * static_cast<double>(i) + R * static_cast<double>(j);
+      if (s < R - tol || s > width_ - R + tol) continue;
+      out.push_back(origin + s * es_ + Vec3(0, 0, z0 + z));
+    }
+  }
+  return out;
+}
+
+Vec3 SlotSource::draw_velocity(SplitMix64& rng, double t, double s) const {
+  const double u = speed_at(c_.speed, t) * profile_factor(c_, s / width_);
+  const double along = truncated_normal(rng, c_.along_sd, c_.along_truncate);
+  Vec3 v = (u + along) * c_.direction;
+  if (c_.across_max > 0) {
+    v += (2.0 * rng.uniform() - 1.0) * c_.across_max * a1_;
+    if (dimension_ == 3) v += (2.0 * rng.uniform() - 1.0) * c_.across_max * a2_;
+  }
+  return v;
+}
+
+void SlotSource::save(engine::Simulation& sim) const {
+  sim.extra_state()["source." + c_.name] = {static_cast<double>(injected_),
+                                            static_cast<double>(rng_.state >> 32),
+                                            static_cast<double>(rng_.state & 0xFFFFFFFFull),
+                                            static_cast<double>(rows_),
+                                            static_cast<double>(short_rows_),
+                                            past_end_ ? 1.0 : 0.0,
+                                            static_cast<double>(target_),
+                                            t_row_,
+                                            u_row_,
+                                            retry_ ? 1.0 : 0.0};
+}
+
+void SlotSource::attach(engine::Simulation& sim) {
+  auto& extra = sim.extra_state();
+  const auto it = extra.find("source." + c_.name);
+  if (it != extra.end() && it->second.size() == 10) {  // continuing a checkpoint
+    const auto& s = it->second;
+    injected_ = static_cast<std::size_t>(s[0]);
+    rng_.state = (static_cast<std::uint64_t>(s[1]) << 32) | static_cast<std::uint64_t>(s[2]);
+    rows_ = static_cast<long>(s[3]);
+    short_rows_ = static_cast<long>(s[4]);
+    past_end_ = s[5] != 0.0;
+    target_ = static_cast<std::size_t>(s[6]);
+    t_row_ = s[7];
+    u_row_ = s[8];
+    retry_ = s[9] != 0.0;
+    restore_pending(sim, c_.name);
+  } else {
+    save(sim);
+  }
+  sim.add_hook([this](engine::Simulation& s) {
+    const double t = s.time();
+    if (!added_now_.empty()) {
+      added_now_.clear();
+      store_pending(s, c_.name, added_now_);  // drops the entry
+    }
+    if (finished() || t < c_.start) return;
+    const double n = std::floor(expected(t) + 0.5);
+    target_ = c_.count > 0 ? std::min<std::size_t>(c_.count, static_cast<std::size_t>(n)) : static_cast<std::size_t>(n);
+    // The next row is due once the last one has moved a row spacing at the speed it was given (and
+    // the mean stream has advanced as far): rows never overlap their predecessor however U(t) varies.
+    const double te = std::min(t, c_.end);
+    if (!(c_.count > 0 && injected_ >= c_.count)) {
+      if (rows_ == 0) {
+        retry_ = place_row(s, 0, 0.0, false);
+        rows_ = 1;
+        t_row_ = te;
+        u_row_ = speed_at(c_.speed, te);
+      } else {
+        // t_row_ is when the last row was (virtually) at the lattice offset: placed `advance` ahead
+        // at time t, it counts from t - advance / u.
+        const double moved = u_row_ * (te - t_row_);
+        const double mean = speed_integral(c_.speed, t_row_, te);
+        if (mean >= h_ && (moved >= h_ || u_row_ <= 0)) {
+          const double u_now = speed_at(c_.speed, te);
+          const double advance = std::clamp((u_row_ > 0 ? moved : mean) - h_, 0.0, u_now * s.dt());
+          if (retry_) ++short_rows_;  // the last row ended short of its credit
+          retry_ = place_row(s, rows_, advance, false);
+          ++rows_;
+          u_row_ = u_now;
+          t_row_ = u_now > 0 ? te - advance / u_now : te;
+        } else if (retry_) {
+          // The last row found fewer free points than the credit asked for: try its points (at the
+          // slot) again each step until the next row is due; particles ahead keep clearing them.
+          retry_ = place_row(s, rows_ - 1, 0.0, true);
+        }
+      }
+    }
+    if (t >= c_.end) past_end_ = true;
+    save(s);
+    store_pending(s, c_.name, added_now_);
+  });
+}
+
+std::vector<Vec3> SlotSource::retry_points(long k) const {
+  if (dimension_ == 3) {  // the three FCC layer positions together (points ~1.15 R apart)
+    std::vector<Vec3> out = row_points(k);
+    for (long m = 1; m <= 2; ++m) {
+      const auto more = row_points(k + m);
+      out.insert(out.end(), more.begin(), more.end());
+    }
+    return out;
+  }
+  std::vector<Vec3> out;  // every R / 2 across the slot
+  const double R = r_lattice_;
+  for (double s = R; s <= width_ - R + 1e-9 * R; s += 0.5 * R) out.push_back(c_.from + R * c_.direction + s * es_);
+  return out;
+}
+
+bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool retry) {
+  if (target_ <= injected_) return false;  // no credit: nothing to place in this row
+  const std::size_t want = target_ - injected_;
+  std::vector<Vec3> pts = retry ? retry_points(k) : row_points(k);
+  for (auto& x : pts) x += advance * c_.direction;
+  const std::size_t n = pts.size();
+  if (n == 0) return false;
+  const double R = r_lattice_;
+  const double tol = 1e-3 * R;  // touching (to rounding) is not overlapping: exact lattice rows stay free
+  // Bins of lattice points by slot coordinates (cell 2R) for the overlap test.
+  const Vec3 o = c_.from + (R + advance) * c_.direction;  // slot coordinate s = (x - o) . es on the layer
+  const Vec3 normal = dimension_ == 2 ? Vec3(-es_.y(), es_.x(), 0.0) : es_.cross(Vec3::UnitZ());
+  const double cell = 2 * R;
+  const double zlo = dimension_ == 3 ? c_.depth[0] : 0.0;
+  const long ns = static_cast<long>(width_ / cell) + 1;
+  const long nz = dimension_ == 3 ? static_cast<long>((c_.depth[1] - c_.depth[0]) / cell) + 1 : 1;
+  std::vector<std::vector<std::size_t>> bins(static_cast<std::size_t>(ns * nz));
+  const auto bin_s = [&](double s) { return std::clamp(static_cast<long>(std::floor(s / cell)), 0L, ns - 1); };
+  const auto bin_z = [&](double z) {
+    return dimension_ == 3 ? std::clamp(static_cast<long>(std::floor((z - zlo) / cell)), 0L, nz - 1) : 0L;
+  };
+  for (std::size_t q = 0; q < n; ++q)
+    bins[static_cast<std::size_t>(bin_z(pts[q].z()) * ns + bin_s((pts[q] - o).dot(es_)))].push_back(q);
+  std::vector<int> blocked(n, 0);
+  const auto& p = sim.particles();
+  const auto& dom = sim.config().domain;
+  const bool wrap_z = dimension_ == 3 && dom.periodic[2];
+  const double lz = dom.hi.z() - dom.lo.z();
+  // New particles appear at the next step's rebuild, after the drift: test against where the
+  // existing particles will be then.
+  const double dt = sim.dt();
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    const double reach = p.radius[i] + R - tol;
+    const Vec3 xi = p.x[i] + dt * p.v[i];
+    const double off = (xi - o).dot(normal);
+    if (std::abs(off) >= reach) continue;  // far from the layer's plane
+    for (int w = wrap_z ? -1 : 0; w <= (wrap_z ? 1 : 0); ++w) {
+      Vec3 x = xi;
+      x.z() += w * lz;
+      const double s = (x - o).dot(es_);
+      if (s < -reach || s > width_ + reach) continue;
+      if (dimension_ == 3 && (x.z() < zlo - reach || x.z() > c_.depth[1] + reach)) continue;
+      for (long bz = bin_z(x.z() - reach); bz <= bin_z(x.z() + reach); ++bz)
+        for (long bs = bin_s(s - reach); bs <= bin_s(s + reach); ++bs)
+          for (std::size_t q : bins[static_cast<std::size_t>(bz * ns + bs)])
+            if (!blocked[q] && (x - pts[q]).squaredNorm() < reach * reach) blocked[q] = 1;
+    }
+  }
+  MPI_Allreduce(MPI_IN_PLACE, blocked.data(), static_cast<int>(n), MPI_INT, MPI_MAX, sim.comm());
+  // Free points in a random order weighted by the profile (exponential race: the flux across the
+  // slot follows u(s)); from the shared stream, so the same on every rank.
+  std::vector<std::pair<double, std::size_t>> order;
+  for (std::size_t q = 0; q < n; ++q) {
+    if (blocked[q]) continue;
+    const double w = profile_factor(c_, (pts[q] - o).dot(es_) / width_);
+    order.emplace_back(-std::log(rng_.uniform_open()) / std::max(w, 1e-12), q);
+  }
+  std::sort(order.begin(), order.end());
+  const bool short_row = order.size() < want;
+  std::vector<engine::ParticleSeed> seeds;
+  const double t = sim.time();
+  const double clear = 2 * R - tol;  // retry points are closer than a diameter: keep the chosen apart
+  for (const auto& [key, q] : order) {
+    if (seeds.size() == want) break;
+    if (blocked[q]) continue;
+    if (retry) {
+      const Vec3& x = pts[q];
+      const double s = (x - o).dot(es_);
+      for (long bz = bin_z(x.z() - clear); bz <= bin_z(x.z() + clear); ++bz)
+        for (long bs = bin_s(s - clear); bs <= bin_s(s + clear); ++bs)
+          for (std::size_t r : bins[static_cast<std::size_t>(bz * ns + bs)])
+            if ((x - pts[r]).squaredNorm() < clear * clear) blocked[r] = 1;
+    }
+    engine::ParticleSeed sd;
+    sd.x = pts[q];
+    sd.radius = draw_radius(rng_, c_.radius_distribution, c_.radius);
+    sd.v = draw_velocity(rng_, t, (pts[q] - o).dot(es_));
+    sd.material = material_;
+    seeds.push_back(sd);
+  }
+  if (!seeds.empty()) {
+    sim.add_particles(seeds);
+    added_now_.insert(added_now_.end(), seeds.begin(), seeds.end());
+    injected_ += seeds.size();
+  }
+  return short_row;
 }
 
 }  // namespace sandshot::cases

@@ -117,8 +117,11 @@ void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
   };
   for (const auto& s : seeds) consider(s.material, s.radius);
   // Particles that sources will inject, and (for a restart that holds none) the case's own blocks,
-  // size the time step and the neighbour cutoff too.
-  for (const auto& src : config_.sources) consider(config_.material_index(src.material), src.radius);
+  // size the time step and the neighbour cutoff too (a radius distribution by its min and max).
+  for (const auto& src : config_.sources) {
+    consider(config_.material_index(src.material), src.min_radius());
+    consider(config_.material_index(src.material), src.max_radius());
+  }
   if (seeds.empty())
     for (const auto& blk : config_.particles) {
       consider(config_.material_index(blk.material), blk.radius);

@@ -668,15 +668,88 @@ class Parser {
     const std::size_t index = cfg.sources.size();
     const Map m = v.map();
     SourceConfig s;
-    s.kind = m.need("type").choice({"line"});
+    s.kind = m.need("type").choice({"line", "slot"});
     s.name = "source" + std::to_string(index);
     if (auto n = m.get("name")) s.name = n->string();
     for (const auto& other : cfg.sources)
       if (other.name == s.name) v.fail("duplicate source name '" + s.name + "'");
     const Value mv = m.need("material");
     s.material = material_name(mv, cfg);
-    const Value rv = m.need("radius");
-    s.radius = positive(rv);
+    // Exactly one of `radius` and `radius_distribution`.
+    const auto rv_opt = m.get("radius");
+    const auto dv_opt = m.get("radius_distribution");
+    if (rv_opt && dv_opt) dv_opt->fail("give either 'radius' or 'radius_distribution', not both");
+    if (!rv_opt && !dv_opt) m.need("radius");  // fails: missing required key
+    const Value rv = rv_opt ? *rv_opt : *dv_opt;
+    if (rv_opt) s.radius = positive(*rv_opt);
+    else s.radius_distribution = radius_distribution(*dv_opt);
+    if (s.kind == "line") line_source(m, v, s);
+    else slot_source(m, v, s, cfg);
+    if (auto sd = m.get("seed")) {
+      const long long seed = sd->integer();
+      require(seed >= 0, *sd, "must not be negative, got " + sd->node().Scalar());
+      s.seed = static_cast<std::uint64_t>(seed);
+    }
+    m.done();
+    if (s.kind == "line") {
+      const Value tv = m.need("to");
+      // The points must lie inside the domain on non-periodic axes (with the particle's radius).
+      for (const Vec3& x : {s.from, s.to})
+        for (int k = 0; k < used_axes(dim_); ++k)
+          if (!cfg.domain.periodic[static_cast<std::size_t>(k)] &&
+              (x[k] - s.max_radius() < cfg.domain.lo[k] || x[k] + s.max_radius() > cfg.domain.hi[k]))
+            tv.fail(std::string("the injection segment (with the radius) reaches outside the domain on ") + axis_name(k));
+      // The neighbour cutoff must allow the radius (checked against the initial particles and
+      // neighbor.max_radius; the engine also sizes it from the sources).
+      double largest = cfg.neighbor.max_radius;
+      bool unknown = false;
+      for (const auto& b : cfg.particles) {
+        if (b.kind == "lammps_data") unknown = true;
+        largest = std::max(largest, b.radius);
+      }
+      if (!unknown && s.max_radius() > largest * (1 + 1e-12))
+        rv.fail("radius " + std::to_string(s.max_radius()) + " exceeds the largest radius the neighbour cutoff is sized for (" +
+                std::to_string(largest) + "); set neighbor.max_radius");
+    }
+    // Its particles meet each other and every wall material.
+    if (!cfg.interaction(s.material, s.material))
+      mv.fail("no interaction for the pair (" + s.material + ", " + s.material + "): particles of this source meet each other");
+    for (const auto& w : cfg.walls) {
+      const std::string& wm = cfg.materials[static_cast<std::size_t>(w.wall.material)].name;
+      if (!cfg.interaction(s.material, wm))
+        mv.fail("no interaction for the pair (" + s.material + ", " + wm + "): particles of this source meet walls of '" + wm + "'");
+    }
+    for (const auto& b : cfg.particles)
+      if (!cfg.interaction(s.material, b.material))
+        mv.fail("no interaction for the pair (" + s.material + ", " + b.material + "): particles of this source meet particles of '" +
+                b.material + "'");
+    return s;
+  }
+
+  // `radius_distribution: {kind: uniform, min, max}` or `{kind: lognormal, median, sigma, min, max}`.
+  RadiusDistribution radius_distribution(const Value& v) {
+    const Map m = v.map();
+    RadiusDistribution d;
+    d.kind = m.need("kind").choice({"uniform", "lognormal"});
+    d.min = positive(m.need("min"));
+    const Value maxv = m.need("max");
+    d.max = positive(maxv);
+    if (!(d.max > d.min)) maxv.fail("max must be greater than min");
+    if (d.kind == "lognormal") {
+      d.median = positive(m.need("median"));
+      const Value sv = m.need("sigma");
+      d.sigma = positive(sv);
+      // The truncation interval must hold a fair share of the distribution (draws resample outside it).
+      const auto Phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+      const double p = Phi(std::log(d.max / d.median) / d.sigma) - Phi(std::log(d.min / d.median) / d.sigma);
+      if (!(p >= 1e-3))
+        maxv.fail("[min, max] holds only " + std::to_string(p) + " of the lognormal's probability (at least 0.001 needed)");
+    }
+    m.done();
+    return d;
+  }
+
+  void line_source(const Map& m, const Value& v, SourceConfig& s) {
     s.from = m.need("from").vec(dim_);
     const Value tv = m.need("to");
     s.to = tv.vec(dim_);
@@ -693,42 +766,92 @@ class Parser {
     }
     if (s.interval == 0.0 && s.velocity.norm() == 0.0)
       v.fail("give 'interval' (s) or a non-zero 'velocity' (the automatic interval is 2.2 R / |velocity|)");
-    if (auto sd = m.get("seed")) {
-      const long long seed = sd->integer();
-      require(seed >= 0, *sd, "must not be negative, got " + sd->node().Scalar());
-      s.seed = static_cast<std::uint64_t>(seed);
+  }
+
+  // A slot end point: [x, y] (also in 3-D, where the slot's z-extent is `depth`).
+  Vec3 slot_point(const Value& v) {
+    if (dim_ == 2) return v.vec(2);
+    const auto items = v.sequence();
+    if (items.size() != 2) v.fail("in 3-D give the slot end as [x, y]; its z-extent is 'depth'");
+    return Vec3(items[0].number(), items[1].number(), 0.0);
+  }
+
+  void slot_source(const Map& m, const Value& v, SourceConfig& s, const CaseConfig& cfg) {
+    s.from = slot_point(m.need("from"));
+    const Value tv = m.need("to");
+    s.to = slot_point(tv);
+    if (!((s.to - s.from).norm() > 0)) tv.fail("'from' and 'to' must differ (the slot's width)");
+    if (dim_ == 3) {
+      const Value dv = m.need("depth");
+      const auto items = dv.sequence();
+      if (items.size() != 2) dv.fail("expected [z0, z1], got " + std::to_string(items.size()) + " numbers");
+      s.depth = {items[0].number(), items[1].number()};
+      if (!(s.depth[1] > s.depth[0])) dv.fail("z1 must be greater than z0");
+    } else if (auto dv = m.get("depth")) {
+      dv->fail("'depth' is for 3-D slots only (a 2-D slot is the segment from..to)");
     }
-    m.done();
-    // The points must lie inside the domain on non-periodic axes (with the particle's radius).
-    for (const Vec3& x : {s.from, s.to})
+    const Value dirv = m.need("direction");
+    s.direction = dirv.vec(dim_);
+    if (!(s.direction.norm() > 0)) dirv.fail("must not be zero");
+    s.direction.normalize();
+    {  // Not parallel to the slot.
+      const Vec3 es = (s.to - s.from).normalized();
+      const Vec3 n = dim_ == 2 ? Vec3(-es.y(), es.x(), 0.0) : es.cross(Vec3::UnitZ());
+      if (std::abs(n.dot(s.direction)) < 1e-6) dirv.fail("the inflow direction lies in the slot (it must cross it)");
+    }
+    const Value spv = m.need("speed");
+    {
+      const Map sm = spv.map();
+      const Value times = sm.need("times"), values = sm.need("values");
+      for (const auto& x : times.sequence()) s.speed.times.push_back(x.number());
+      for (const auto& x : values.sequence()) s.speed.values.push_back(non_negative(x));
+      if (s.speed.times.empty()) times.fail("needs at least one knot");
+      if (s.speed.times.size() != s.speed.values.size())
+        values.fail("needs as many values as times (" + std::to_string(s.speed.times.size()) + "), got " +
+                    std::to_string(s.speed.values.size()));
+      for (std::size_t k = 1; k < s.speed.times.size(); ++k)
+        if (!(s.speed.times[k] > s.speed.times[k - 1]))
+          times.fail("times must be strictly increasing (knot " + std::to_string(k) + ": " + std::to_string(s.speed.times[k]) +
+                     " after " + std::to_string(s.speed.times[k - 1]) + ")");
+      sm.done();
+    }
+    const Value pf = m.need("packing_fraction");
+    s.packing_fraction = positive(pf);
+    if (s.packing_fraction >= 1) pf.fail("must be below 1, got " + pf.node().Scalar());
+    if (auto nv = m.get("noise")) {
+      const Map nm = nv->map();
+      if (auto x = nm.get("along_sd")) s.along_sd = non_negative(*x);
+      if (auto x = nm.get("along_truncate")) s.along_truncate = positive(*x);
+      if (auto x = nm.get("across_max")) s.across_max = non_negative(*x);
+      nm.done();
+    }
+    if (auto pv = m.get("profile")) {
+      const Map pm = pv->map();
+      s.profile = pm.need("kind").choice({"flat", "power"});
+      if (s.profile == "power") s.profile_exponent = positive(pm.need("exponent"));
+      pm.done();
+    }
+    if (auto st = m.get("start")) s.start = non_negative(*st);
+    const auto ev = m.get("end");
+    const auto cv = m.get("count");
+    if (!ev && !cv) v.fail("give 'end' (s) or 'count' (or both): when the slot stops injecting");
+    if (ev) {
+      s.end = positive(*ev);
+      if (!(s.end > s.start)) ev->fail("end must be after start");
+    }
+    if (cv) s.count = static_cast<std::size_t>(positive_long(*cv));
+    // The injection layer (one radius inside the slot, along the inflow) must lie in the domain.
+    const double r = s.max_radius();
+    std::vector<Vec3> corners;
+    for (const Vec3& p : {s.from, s.to}) {
+      if (dim_ == 2) corners.push_back(p + r * s.direction);
+      else
+        for (double z : s.depth) corners.push_back(Vec3(p.x(), p.y(), z) + r * s.direction);
+    }
+    for (const Vec3& x : corners)
       for (int k = 0; k < used_axes(dim_); ++k)
-        if (!cfg.domain.periodic[static_cast<std::size_t>(k)] &&
-            (x[k] - s.radius < cfg.domain.lo[k] || x[k] + s.radius > cfg.domain.hi[k]))
-          tv.fail(std::string("the injection segment (with the radius) reaches outside the domain on ") + axis_name(k));
-    // The neighbour cutoff must allow the radius (the engine sizes it from the initial particles and
-    // neighbor.max_radius only).
-    double largest = cfg.neighbor.max_radius;
-    bool unknown = false;
-    for (const auto& b : cfg.particles) {
-      if (b.kind == "lammps_data") unknown = true;
-      largest = std::max(largest, b.radius);
-    }
-    if (!unknown && s.radius > largest * (1 + 1e-12))
-      rv.fail("radius " + std::to_string(s.radius) + " exceeds the largest radius the neighbour cutoff is sized for (" +
-              std::to_string(largest) + "); set neighbor.max_radius");
-    // Its particles meet each other and every wall material.
-    if (!cfg.interaction(s.material, s.material))
-      mv.fail("no interaction for the pair (" + s.material + ", " + s.material + "): particles of this source meet each other");
-    for (const auto& w : cfg.walls) {
-      const std::string& wm = cfg.materials[static_cast<std::size_t>(w.wall.material)].name;
-      if (!cfg.interaction(s.material, wm))
-        mv.fail("no interaction for the pair (" + s.material + ", " + wm + "): particles of this source meet walls of '" + wm + "'");
-    }
-    for (const auto& b : cfg.particles)
-      if (!cfg.interaction(s.material, b.material))
-        mv.fail("no interaction for the pair (" + s.material + ", " + b.material + "): particles of this source meet particles of '" +
-                b.material + "'");
-    return s;
+        if (!cfg.domain.periodic[static_cast<std::size_t>(k)] && (x[k] < cfg.domain.lo[k] || x[k] > cfg.domain.hi[k]))
+          tv.fail(std::string("the slot's injection layer reaches outside the domain on ") + axis_name(k));
   }
 
   // `probes:` (cases): a map of probe kinds.

@@ -4,6 +4,12 @@
 // points of a segment in rounds, at a mean rate, until a total count. Which free points a round uses
 // is drawn from a seeded random stream whose state, with the counters, lives in the Simulation's
 // extra_state() under "source.<name>", so a checkpoint continues the same sequence.
+//
+// The slot source (the DISAMATIC sand slot, seed paper Sections 5.3-5.4) feeds a dense stream
+// through a segment (2-D) or rectangle (3-D) at n_dot(t) = phi U(t) A / <V_p>, U(t) piecewise linear
+// in time: hexagonal rows (2-D) or FCC layers (3-D) of lattice points just inside the slot, one each
+// time the last row has moved a row spacing, filled at free points up to a credit accumulator
+// target round(integral of n_dot); what cannot be placed is carried and reported as the deficit.
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/io/config.hpp>
 
@@ -21,8 +27,25 @@ struct SplitMix64 {
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return z ^ (z >> 31);
   }
-  std::uint64_t below(std::uint64_t n) { return next() % n; }  // n small: the bias is negligible
+  std::uint64_t below(std::uint64_t n) { return next() % n; }                 // n small: the bias is negligible
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double uniform_open() { return (static_cast<double>(next() >> 11) + 0.5) * 0x1.0p-53; }  // (0, 1)
 };
+
+// Draws and closed forms shared by the sources (public for tests).
+double standard_normal(SplitMix64& rng);  // Box-Muller, one value per two draws
+// N(0, sd) resampled while beyond +-truncate (truncate 0: not truncated); sd 0 gives 0 without a draw.
+double truncated_normal(SplitMix64& rng, double sd, double truncate);
+// A radius from the distribution (kind "none": `fixed` without a draw).
+double draw_radius(SplitMix64& rng, const io::RadiusDistribution& d, double fixed);
+// E[r^k] of the distribution (kind "none": fixed^k); truncated lognormal in closed form.
+double radius_moment(const io::RadiusDistribution& d, double fixed, int k);
+// The piecewise-linear speed table at t (constant outside the knots) and its integral over [t0, t1].
+double speed_at(const io::SpeedTable& s, double t);
+double speed_integral(const io::SpeedTable& s, double t0, double t1);
+// The inflow profile factor u(s)/U at s/W in [0, 1]: 1 (flat) or (n+1)/n (1 - |2 s/W - 1|^n)
+// (power); its mean over the slot is 1.
+double profile_factor(const io::SourceConfig& c, double s_over_w);
 
 class LineSource {
  public:
@@ -51,6 +74,55 @@ class LineSource {
   std::size_t injected_ = 0;
   double next_round_ = 0;
   long rounds_ = 0, blocked_ = 0;
+  std::vector<engine::ParticleSeed> added_now_;  // in this step (kept for a checkpoint of this step)
+};
+
+// `type: slot`: the DISAMATIC sand slot (see the top of this file and cases/README.md).
+class SlotSource {
+ public:
+  SlotSource(io::SourceConfig config, const io::CaseConfig& case_config);
+  void attach(engine::Simulation& sim);
+
+  const io::SourceConfig& config() const { return c_; }
+  std::size_t injected() const { return injected_; }
+  // Particles the rate asked for by the last hook call but not placed (blocked lattice points).
+  std::size_t deficit() const { return target_ > injected_ ? target_ - injected_ : 0; }
+  std::size_t target() const { return target_; }
+  bool finished() const { return (c_.count > 0 && injected_ >= c_.count) || past_end_; }
+  long rows() const { return rows_; }                   // rows (layers) placed so far
+  long short_rows() const { return short_rows_; }       // rows that ended (next row due) short of their credit
+  double row_spacing() const { return h_; }             // m, along the inflow
+  double lattice_radius() const { return r_lattice_; }  // m (the largest radius)
+  double slot_measure() const { return area_; }         // W (2-D, m) or W x depth (3-D, m^2)
+  double mean_particle_measure() const { return mean_measure_; }  // <pi r^2> (2-D) or <4/3 pi r^3> (3-D)
+  // n_dot(t) (1/s) and its integral from start to t.
+  double rate_at(double t) const;
+  double expected(double t) const;
+  // Lattice points of row k (centres, before the advance since the row was due).
+  std::vector<Vec3> row_points(long k) const;
+  // The velocity a particle placed at slot coordinate s (m from `from`) gets at time t (noise from rng).
+  Vec3 draw_velocity(SplitMix64& rng, double t, double s) const;
+  SplitMix64& rng() { return rng_; }
+
+ private:
+  // Place up to the credit at free points of row k (retry: a finer set of points at the slot).
+  // Returns true when fewer points were free than the credit asked for.
+  bool place_row(engine::Simulation& sim, long k, double advance, bool retry);
+  std::vector<Vec3> retry_points(long k) const;
+  void save(engine::Simulation& sim) const;
+
+  io::SourceConfig c_;
+  int material_ = 0;
+  int dimension_ = 3;
+  double width_ = 0, area_ = 0, mean_measure_ = 0, r_lattice_ = 0, h_ = 0;
+  Vec3 es_ = Vec3::UnitX(), a1_ = Vec3::UnitX(), a2_ = Vec3::UnitZ();  // slot axis; transverse noise axes
+  SplitMix64 rng_;
+  std::size_t injected_ = 0, target_ = 0;
+  long rows_ = 0, short_rows_ = 0;
+  bool past_end_ = false;
+  double t_row_ = 0, u_row_ = 0;                 // time of the last row and the mean speed it was given
+  bool retry_ = false;                           // the last row is still short of its credit
+  std::vector<engine::ParticleSeed> added_now_;  // in this step (kept for a checkpoint of this step)
 };
 
 }  // namespace sandshot::cases

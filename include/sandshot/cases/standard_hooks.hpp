@@ -18,7 +18,8 @@ class StandardCaseHooks final : public CaseHooks {
   bool done(const engine::Simulation& sim) override;
   std::string observables_json(const engine::Simulation& sim) override;
 
-  const std::vector<std::unique_ptr<LineSource>>& sources() const { return sources_; }
+  const std::vector<std::unique_ptr<LineSource>>& sources() const { return sources_; }   // `type: line`
+  const std::vector<std::unique_ptr<SlotSource>>& slots() const { return slots_; }      // `type: slot`
   std::size_t injected() const;              // all sources together
   bool sources_finished() const;
   const PileProbe* pile() const { return pile_ ? &*pile_ : nullptr; }
@@ -27,6 +28,7 @@ class StandardCaseHooks final : public CaseHooks {
 
  private:
   std::vector<std::unique_ptr<LineSource>> sources_;
+  std::vector<std::unique_ptr<SlotSource>> slots_;
   std::optional<PileProbe> pile_;
   std::optional<AtRest> at_rest_;
   std::size_t initial_ = 0;

@@ -95,20 +95,49 @@ struct BalanceConfig {
   double threshold = 1.15;                 // rebalance when max/mean of the ranks' work (particles + contact entries) exceeds this
 };
 
+// Radius distribution of injected particles (`radius_distribution:`); kind "none" = the fixed `radius`.
+struct RadiusDistribution {
+  std::string kind = "none";               // "none", "uniform" (min..max), "lognormal" (median, sigma; truncated to min..max)
+  double min = 0, max = 0;                 // m
+  double median = 0;                       // m (lognormal: exp of the mean of ln r)
+  double sigma = 0;                        // sd of ln r (lognormal)
+};
+
+// A speed given at knots, piecewise linear between them, constant outside (first / last value).
+struct SpeedTable {
+  std::vector<double> times;               // s (simulation time), strictly increasing
+  std::vector<double> values;              // m/s, >= 0
+};
+
 // `sources:` (cases/README.md): particles injected while the run goes (src/cases/sources.cpp).
 struct SourceConfig {
-  std::string kind = "line";               // "line": injection points evenly spaced on a segment
+  std::string kind = "line";               // "line": injection points evenly spaced on a segment; "slot": the DISAMATIC sand slot
   std::string name;                        // for output and checkpoint state; default source<index>
   std::string material;
-  double radius = 0;                       // m
+  double radius = 0;                       // m (fixed radius; 0 when radius_distribution is given)
+  RadiusDistribution radius_distribution;  // alternative to `radius`
   Vec3 from = Vec3::Zero(), to = Vec3::Zero();  // m, the segment's end points
-  long points = 1;                         // number of injection points on the segment (ends included)
-  double rate = 0;                         // particles/s (target mean rate)
-  Vec3 velocity = Vec3::Zero();            // m/s, initial velocity of injected particles
-  std::size_t count = 0;                   // total to inject
+  long points = 1;                         // line: number of injection points on the segment (ends included)
+  double rate = 0;                         // line: particles/s (target mean rate)
+  Vec3 velocity = Vec3::Zero();            // line: m/s, initial velocity of injected particles
+  std::size_t count = 0;                   // total to inject (slot: 0 = no limit, `end` given)
   double start = 0;                        // s, first injection round
-  double interval = 0;                     // s between injection rounds; 0 = auto (2.2 R / |velocity|)
-  std::uint64_t seed = 1;                  // random stream (choice of free points)
+  double interval = 0;                     // line: s between injection rounds; 0 = auto (2.2 R / |velocity|)
+  std::uint64_t seed = 1;                  // random stream (choice of free points, radii, velocity noise)
+  // slot only
+  double end = std::numeric_limits<double>::infinity();  // s, stop injecting
+  std::array<double, 2> depth{0, 0};       // m, z-range of the slot (3-D)
+  Vec3 direction = Vec3(0, -1, 0);         // unit inflow direction
+  SpeedTable speed;                        // m/s, mean inflow speed over time
+  double packing_fraction = 0;             // solid fraction of the incoming stream
+  double along_sd = 0;                     // m/s, sd of the normal velocity noise along `direction`
+  double along_truncate = 0;               // m/s, resample beyond +-this; 0 = not truncated
+  double across_max = 0;                   // m/s, uniform noise in [-max, max] across (each transverse axis)
+  std::string profile = "flat";            // "flat" or "power" (u(s) = U (n+1)/n (1 - |2s/W - 1|^n))
+  double profile_exponent = 2;             // n of the power profile
+
+  double min_radius() const { return radius_distribution.kind == "none" ? radius : radius_distribution.min; }
+  double max_radius() const { return radius_distribution.kind == "none" ? radius : radius_distribution.max; }
 };
 
 // `probes.pile`: pile height above the box rim, profile and masses by region (src/cases/probes.cpp).

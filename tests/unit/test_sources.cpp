@@ -1,0 +1,518 @@
+// The slot source (`type: slot`, the DISAMATIC sand slot of the seed paper, Sections 5.3-5.4) and the
+// radius distributions: the speed table, the injected count against the analytic integral of n_dot at
+// high speed, the velocity noise and the inflow profile, the PSD moments, seeds, config errors, and the
+// exact continuation from a saved state. One rank (or several: every rank runs the same checks).
+#include <sandshot/cases/sources.hpp>
+#include <sandshot/cases/standard_hooks.hpp>
+#include <sandshot/engine/simulation.hpp>
+#include <sandshot/io/config.hpp>
+
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "sim_helpers.hpp"
+
+namespace {
+
+using namespace sandshot;
+
+// A 2-D slot 40 mm wide (16 R), R = 2.5 mm, inflow downwards at 7.9-8.1 m/s; no noise, and the inflow
+// accelerates (5 m/s^2) less than gravity pulls the stream ahead away: the stream never closes up, so
+// every row it cannot take is the scheme's fault.
+const char* kSlot2d = R"(
+dimension: 2
+domain: {lo: [-0.05, 0.0], hi: [0.05, 0.52]}
+time: {end: 0.05, dt: auto, collision_steps: 10}
+gravity: [0, -9.81]
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 1720}
+interactions:
+  - {materials: [sand, sand], restitution: 0.3, friction: 0.5}
+sources:
+  - type: slot
+    name: shot
+    material: sand
+    radius: 0.0025
+    from: [-0.02, 0.50]
+    to: [0.02, 0.50]
+    direction: [0, -1]
+    speed: {times: [0.0, 0.02, 0.04], values: [7.9, 8.0, 8.1]}
+    packing_fraction: 0.8
+    end: 0.74
+    seed: 7
+)";
+
+std::string replaced(std::string y, const std::string& find, const std::string& repl) {
+  const auto at = y.find(find);
+  if (at == std::string::npos) throw std::runtime_error("test yaml lacks '" + find + "'");
+  y.replace(at, find.size(), repl);
+  return y;
+}
+
+bool sim_rank0() {
+  int r = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  return r == 0;
+}
+
+io::SourceConfig slot_config(const std::string& yaml) { return io::parse_case(yaml, "slot.yaml").sources.at(0); }
+
+// Hand-written integral of the speed table of kSlot2d: 7.9 m/s + 5 m/s^2 t until 0.04 s, then 8.1 m/s.
+double speed_integral_by_hand(double t) {
+  if (t <= 0.04) return 7.9 * t + 2.5 * t * t;
+  return 7.9 * 0.04 + 2.5 * 0.04 * 0.04 + 8.1 * (t - 0.04);
+}
+
+TEST(SlotSource, SpeedTableAtAndBetweenKnots) {
+  const auto c = slot_config(kSlot2d);
+  EXPECT_DOUBLE_EQ(cases::speed_at(c.speed, -1.0), 7.9);  // before the first knot: the first value
+  EXPECT_DOUBLE_EQ(cases::speed_at(c.speed, 0.0), 7.9);
+  EXPECT_NEAR(cases::speed_at(c.speed, 0.01), 7.95, 1e-14);
+  EXPECT_DOUBLE_EQ(cases::speed_at(c.speed, 0.02), 8.0);
+  EXPECT_NEAR(cases::speed_at(c.speed, 0.035), 8.075, 1e-14);
+  EXPECT_DOUBLE_EQ(cases::speed_at(c.speed, 0.04), 8.1);
+  EXPECT_DOUBLE_EQ(cases::speed_at(c.speed, 5.0), 8.1);  // after the last: constant
+  for (double t : {0.0, 0.003, 0.02, 0.027, 0.04, 0.05, 0.7})
+    EXPECT_NEAR(cases::speed_integral(c.speed, 0.0, t), speed_integral_by_hand(t), 1e-14) << t;
+  EXPECT_NEAR(cases::speed_integral(c.speed, -0.5, 0.0), 0.5 * 7.9, 1e-14);  // before the first knot
+  EXPECT_NEAR(cases::speed_integral(c.speed, 0.005, 0.03), speed_integral_by_hand(0.03) - speed_integral_by_hand(0.005),
+              1e-14);
+  // The paper's 2-bar table from the brief: 7.5, 8.2, 8.6, 8.9 m/s at 0, 0.25, 0.5, 0.7 s.
+  io::SpeedTable paper{{0.0, 0.25, 0.5, 0.7}, {7.5, 8.2, 8.6, 8.9}};
+  EXPECT_DOUBLE_EQ(cases::speed_at(paper, 0.6), 8.75);
+  EXPECT_NEAR(cases::speed_integral(paper, 0.0, 0.74), 0.25 * 7.85 + 0.25 * 8.4 + 0.2 * 8.75 + 0.04 * 8.9, 1e-13);
+}
+
+TEST(SlotSource, RateFormula) {
+  const auto cfg = io::parse_case(kSlot2d, "slot.yaml");
+  cases::SlotSource src(cfg.sources[0], cfg);
+  const double R = 0.0025, W = 0.04;
+  EXPECT_NEAR(src.slot_measure(), W, 1e-15);
+  EXPECT_NEAR(src.mean_particle_measure(), M_PI * R * R, 1e-18);
+  EXPECT_NEAR(src.rate_at(0.02), 0.8 * 8.0 * W / (M_PI * R * R), 1e-6);
+  EXPECT_EQ(src.rate_at(0.8), 0.0);  // after `end`
+  EXPECT_NEAR(src.expected(0.05), 0.8 * W / (M_PI * R * R) * speed_integral_by_hand(0.05), 1e-9);
+  // The paper's case: phi = 0.9069 (hexagonal), 8 m/s, R = 2.5 mm, W_s = 40 mm: ~14.8k particles/s.
+  const auto hex = io::parse_case(replaced(kSlot2d, "packing_fraction: 0.8", "packing_fraction: 0.9069"), "slot.yaml");
+  cases::SlotSource h(hex.sources[0], hex);
+  EXPECT_NEAR(h.rate_at(0.02), 14780, 5);
+  EXPECT_NEAR(h.row_spacing(), std::sqrt(3.0) * R, 1e-15);
+  EXPECT_EQ(h.row_points(0).size(), 8u);  // s = R, 3R, ..., 15R
+  EXPECT_EQ(h.row_points(1).size(), 7u);  // s = 2R, ..., 14R (staggered)
+}
+
+// (2) The count injected by time t follows round(integral of n_dot) within one row (8 particles) at
+// 7.9-8.1 m/s (13.2k particles/s at 8.1 m/s). The line source could not: its rounds are 2.2 R / |v|
+// apart, at most 8 points per round over 16 R, i.e. <= 11.8k particles/s at 8.1 m/s.
+TEST(SlotSource, InjectedFollowsIntegralOfRateAtHighSpeed) {
+  const auto cfg = io::parse_case(kSlot2d, "slot.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  ASSERT_EQ(hooks.slots().size(), 1u);
+  const auto& src = *hooks.slots()[0];
+  const double per_metre = 0.8 * 0.04 / (M_PI * 0.0025 * 0.0025);
+  double worst_behind = 0, worst_ahead = -1e9, worst_overlap = 0;
+  long k = 0;
+  while (sim.time() < 0.05) {
+    sim.step();
+    const double analytic = per_metre * speed_integral_by_hand(sim.time());
+    const double diff = static_cast<double>(src.injected()) - analytic;
+    worst_behind = std::max(worst_behind, -diff);
+    worst_ahead = std::max(worst_ahead, diff);
+    if (++k % 50 == 0) worst_overlap = std::max(worst_overlap, sim.max_overlap_ratio());
+  }
+  const double analytic = per_metre * speed_integral_by_hand(sim.time());
+  if (sim.rank() == 0)
+    std::printf(
+        "[slot 2-D, phi 0.8, 7.9-8.1 m/s] t = %.5f s: injected %zu, analytic %.2f, deficit %zu, rows %ld, short rows "
+        "%ld, "
+        "worst behind %.2f, worst ahead %.2f, max overlap/R %.2e\n",
+        sim.time(), src.injected(), analytic, src.deficit(), src.rows(), src.short_rows(), worst_behind, worst_ahead,
+        worst_overlap);
+  EXPECT_GT(analytic, 500);
+  EXPECT_LE(worst_ahead, 0.5 + 1e-6);  // never ahead of round(integral)
+  EXPECT_LE(worst_behind, 8.0 + 0.5);  // at most one row behind
+  EXPECT_LE(src.deficit(), 8u);
+  EXPECT_LT(worst_overlap, 1e-3);  // placed into free points only
+  EXPECT_EQ(sim.global_count() + sim.lost(), src.injected());
+  const std::string obs = hooks.observables_json(sim);
+  EXPECT_NE(obs.find("\"inlet_deficit_shot\""), std::string::npos) << obs;
+  EXPECT_NE(obs.find("\"injected_shot\""), std::string::npos) << obs;
+}
+
+// At the paper's hexagonal packing fraction the stream is at the lattice's capacity: rows of 16 R
+// alternate 8 and 7 discs, so at most 7.5 / 8 of the rate passes; the rest shows as the deficit.
+TEST(SlotSource, HexagonalPackingReportsTheEdgeDeficit) {
+  std::string y = replaced(kSlot2d, "packing_fraction: 0.8", "packing_fraction: 0.9069");
+  y = replaced(y, "values: [7.9, 8.0, 8.1]", "values: [8.0, 8.0, 8.0]");
+  const auto cfg = io::parse_case(y, "slot.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  const auto& src = *hooks.slots()[0];
+  while (sim.time() < 0.03) sim.step();
+  const double analytic = src.expected(sim.time());
+  const double ratio = static_cast<double>(src.injected()) / analytic;
+  if (sim.rank() == 0)
+    std::printf(
+        "[slot 2-D, phi 0.9069, 8 m/s] t = %.5f s: injected %zu, analytic %.2f (rate %.0f/s), ratio %.4f, deficit "
+        "%zu\n",
+        sim.time(), src.injected(), analytic, src.rate_at(0.02), ratio, src.deficit());
+  EXPECT_NEAR(ratio, 7.5 / 8.0, 0.02);
+  EXPECT_EQ(src.deficit(), src.target() - src.injected());
+  EXPECT_GT(src.deficit(), 0u);  // reported, not lost silently
+}
+
+// The paper's 2-D inlet (Sections 5.3-5.4): phi = 0.9069, R = 2.5 mm (here), W_s = 40 mm, the 2-bar
+// speed table, gravity, and the velocity noise: how much of n_dot the slot really delivers. Noise
+// makes neighbouring rows close up (0.2 m/s along over a 0.54 ms row period is 4 % of R), so rows
+// find occupied points; the deficit counter reports what the stream could not take.
+TEST(SlotSource, PaperInletDeliveredFraction) {
+  std::string y = replaced(kSlot2d, "packing_fraction: 0.8", "packing_fraction: 0.9069");
+  y = replaced(y, "speed: {times: [0.0, 0.02, 0.04], values: [7.9, 8.0, 8.1]}",
+               "speed: {times: [0.0, 0.25, 0.5, 0.7], values: [7.5, 8.2, 8.6, 8.9]}");
+  y = replaced(y, "    seed: 7", "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}");
+  const auto cfg = io::parse_case(y, "slot.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  const auto& src = *hooks.slots()[0];
+  while (sim.time() < 0.03) sim.step();
+  const double analytic = src.expected(sim.time());
+  const double ratio = static_cast<double>(src.injected()) / analytic;
+  if (sim_rank0())
+    std::printf(
+        "[slot 2-D paper inlet, phi 0.9069, 7.5 m/s + noise] t = %.5f s: injected %zu, analytic %.2f, ratio %.4f, "
+        "deficit %zu, rows %ld, short rows %ld\n",
+        sim.time(), src.injected(), analytic, ratio, src.deficit(), src.rows(), src.short_rows());
+  EXPECT_EQ(src.deficit(), src.target() - src.injected());
+  EXPECT_GT(ratio, 0.5);
+  EXPECT_LE(ratio, 1.0);
+}
+
+// A small 3-D slot (FCC layers).
+TEST(SlotSource, ThreeDimensionalSlotFollowsRate) {
+  const char* y = R"(
+dimension: 3
+domain: {lo: [-0.03, 0.0, -0.02], hi: [0.03, 0.25, 0.02]}
+time: {end: 0.02, dt: auto, collision_steps: 10}
+gravity: [0, 0, 0]
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 1720}
+interactions:
+  - {materials: [sand, sand], restitution: 0.3, friction: 0.5}
+sources:
+  - {type: slot, name: shot, material: sand, radius: 0.0025, from: [-0.01, 0.24], to: [0.01, 0.24], depth: [-0.01, 0.01],
+     direction: [0, -1, 0], speed: {times: [0], values: [5.0]}, packing_fraction: 0.4, count: 100000, seed: 3}
+)";
+  const auto cfg = io::parse_case(y, "slot3.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  const auto& src = *hooks.slots()[0];
+  EXPECT_NEAR(src.slot_measure(), 0.02 * 0.02, 1e-15);
+  EXPECT_NEAR(src.row_spacing(), std::sqrt(8.0 / 3.0) * 0.0025, 1e-15);
+  const std::size_t layer = src.row_points(0).size();
+  EXPECT_GE(layer, 12u);
+  double worst_behind = 0, worst_overlap = 0;
+  long k = 0;
+  while (sim.time() < 0.015) {
+    sim.step();
+    worst_behind = std::max(worst_behind, src.expected(sim.time()) - static_cast<double>(src.injected()));
+    if (++k % 50 == 0) worst_overlap = std::max(worst_overlap, sim.max_overlap_ratio());
+  }
+  if (sim.rank() == 0)
+    std::printf(
+        "[slot 3-D, phi 0.4, 5 m/s] t = %.5f s: injected %zu, analytic %.2f, layer %zu points, worst behind %.2f\n",
+        sim.time(), src.injected(), src.expected(sim.time()), layer, worst_behind);
+  EXPECT_LE(worst_behind, static_cast<double>(layer) + 0.5);
+  EXPECT_LT(worst_overlap, 1e-3);
+  for (const auto& p : sim.gather()) {  // inside the slot's footprint
+    EXPECT_GE(p.x.x(), -0.01 + 0.0025 - 1e-9);
+    EXPECT_LE(p.x.x(), 0.01 - 0.0025 + 1e-9);
+    EXPECT_GE(p.x.z(), -0.01 + 0.0025 - 1e-9);
+    EXPECT_LE(p.x.z(), 0.01 - 0.0025 + 1e-9);
+  }
+}
+
+// (3) Velocity noise (seed paper Section 5.4): along N(0, 0.1) truncated at +-0.2 m/s, across uniform in +-1 m/s.
+TEST(SlotSource, NoiseStatistics) {
+  const auto cfg = io::parse_case(
+      replaced(kSlot2d, "    seed: 7", "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}"),
+      "slot.yaml");
+  cases::SlotSource src(cfg.sources[0], cfg);
+  const int n = 50000;
+  const double t = 0.02, U = 8.0;
+  double sa = 0, saa = 0, sc = 0, scc = 0, amax = 0, cmax = 0;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 v = src.draw_velocity(src.rng(), t, 0.02);
+    const double along = -v.y() - U, across = v.x();
+    sa += along, saa += along * along, sc += across, scc += across * across;
+    amax = std::max(amax, std::abs(along)), cmax = std::max(cmax, std::abs(across));
+  }
+  const double ma = sa / n, sda = std::sqrt(saa / n - ma * ma), mc = sc / n, sdc = std::sqrt(scc / n - mc * mc);
+  // sd of N(0, s) truncated at +-c s: s sqrt(1 - 2 c phi(c) / (2 Phi(c) - 1)); c = 2.
+  const double c = 2.0, phi = std::exp(-0.5 * c * c) / std::sqrt(2 * M_PI), Phi = 0.5 * std::erfc(-c / std::sqrt(2.0));
+  const double sd_trunc = 0.1 * std::sqrt(1 - 2 * c * phi / (2 * Phi - 1));
+  EXPECT_NEAR(sd_trunc, 0.0880, 5e-5);
+  if (sim_rank0())
+    std::printf(
+        "[noise, n = %d] along mean %.5f sd %.5f (analytic %.5f) max %.4f; across mean %.5f sd %.5f (analytic %.5f) "
+        "max %.4f\n",
+        n, ma, sda, sd_trunc, amax, mc, sdc, 1 / std::sqrt(3.0), cmax);
+  EXPECT_NEAR(ma, 0.0, 4 * sd_trunc / std::sqrt(n));
+  EXPECT_NEAR(sda, sd_trunc, 1.5e-3);
+  EXPECT_LE(amax, 0.2 + 1e-12);
+  EXPECT_GT(amax, 0.19);
+  EXPECT_NEAR(mc, 0.0, 4 * (1 / std::sqrt(3.0)) / std::sqrt(n));
+  EXPECT_NEAR(sdc, 1 / std::sqrt(3.0), 5e-3);
+  EXPECT_LE(cmax, 1.0);
+  EXPECT_GT(cmax, 0.99);
+  // Without noise (the default) the velocity is exactly U along the direction.
+  const auto quiet = io::parse_case(kSlot2d, "slot.yaml");
+  cases::SlotSource q(quiet.sources[0], quiet);
+  const auto before = q.rng().state;
+  const Vec3 v = q.draw_velocity(q.rng(), t, 0.01);
+  EXPECT_EQ(v, Vec3(0, -U, 0));
+  EXPECT_EQ(q.rng().state, before);  // no draws
+}
+
+// (4) The inflow profile across the slot has mean 1 (the mass flux stays phi U W).
+TEST(SlotSource, ProfileMeanIsTheSpeed) {
+  for (const std::string prof :
+       {"{kind: flat}", "{kind: power, exponent: 2}", "{kind: power, exponent: 0.5}", "{kind: power, exponent: 7}"}) {
+    SCOPED_TRACE(prof);
+    const auto c = slot_config(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: " + prof));
+    const int m = 200000;
+    double sum = 0;
+    for (int i = 0; i < m; ++i) sum += cases::profile_factor(c, (i + 0.5) / m);
+    EXPECT_NEAR(sum / m, 1.0, 1e-6);
+    EXPECT_NEAR(cases::profile_factor(c, 0.0), prof == "{kind: flat}" ? 1.0 : 0.0, 1e-15);
+    cases::SlotSource src(c, io::parse_case(kSlot2d, "slot.yaml"));
+    // No noise: u(s) = U f(s), and its mean over the slot is U(t).
+    double mean = 0;
+    for (int i = 0; i < m; ++i) mean += -src.draw_velocity(src.rng(), 0.02, 0.04 * (i + 0.5) / m).y();
+    EXPECT_NEAR(mean / m, cases::speed_at(c.speed, 0.02), 1e-5);
+  }
+  const auto parab =
+      slot_config(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, exponent: 2}"));
+  EXPECT_NEAR(cases::profile_factor(parab, 0.5), 1.5, 1e-15);  // the parabola's centre: 3/2 of the mean
+}
+
+// (5) Radius distributions: sample moments against the closed forms.
+TEST(SlotSource, RadiusDistributionMoments) {
+  io::RadiusDistribution u{"uniform", 0.001, 0.003, 0, 0};
+  EXPECT_NEAR(cases::radius_moment(u, 0, 1), 0.002, 1e-15);
+  EXPECT_NEAR(cases::radius_moment(u, 0, 2), (1 + 3 + 9) / 3.0 * 1e-6, 1e-18);
+  EXPECT_NEAR(cases::radius_moment(u, 0, 3), 0.004 * 10e-6 / 4, 1e-20);
+  io::RadiusDistribution ln{"lognormal", 0.0006, 0.0018, 0.001, 0.3};
+  // Truncated lognormal moments by quadrature over ln r (independent of the closed form).
+  for (int k = 1; k <= 3; ++k) {
+    const int m = 200000;
+    const double a = std::log(ln.min), b = std::log(ln.max), mu = std::log(ln.median);
+    double num = 0, den = 0;
+    for (int i = 0; i < m; ++i) {
+      const double y = a + (b - a) * (i + 0.5) / m;
+      const double w = std::exp(-0.5 * std::pow((y - mu) / ln.sigma, 2));
+      num += w * std::exp(k * y), den += w;
+    }
+    EXPECT_NEAR(cases::radius_moment(ln, 0, k) / (num / den), 1.0, 1e-8) << k;
+  }
+  for (const auto& d : {u, ln}) {
+    SCOPED_TRACE(d.kind);
+    cases::SplitMix64 rng{42};
+    const int n = 40000;
+    double s1 = 0, s2 = 0, s3 = 0, lo = 1, hi = 0;
+    for (int i = 0; i < n; ++i) {
+      const double r = cases::draw_radius(rng, d, 0);
+      s1 += r, s2 += r * r, s3 += r * r * r, lo = std::min(lo, r), hi = std::max(hi, r);
+    }
+    const double m1 = cases::radius_moment(d, 0, 1), m2 = cases::radius_moment(d, 0, 2);
+    const double sd = std::sqrt(m2 - m1 * m1);
+    if (sim_rank0())
+      std::printf(
+          "[PSD %s, n = %d] mean %.6e (analytic %.6e), <r^2> %.6e (%.6e), <r^3> %.6e (%.6e), range [%.3e, %.3e]\n",
+          d.kind.c_str(), n, s1 / n, m1, s2 / n, m2, s3 / n, cases::radius_moment(d, 0, 3), lo, hi);
+    EXPECT_NEAR(s1 / n, m1, 4 * sd / std::sqrt(n));
+    EXPECT_NEAR(s2 / n / m2, 1.0, 0.01);
+    EXPECT_NEAR(s3 / n / cases::radius_moment(d, 0, 3), 1.0, 0.015);
+    EXPECT_GE(lo, d.min);
+    EXPECT_LE(hi, d.max);
+  }
+  // A slot with a distribution: the rate uses the mean particle area; dt and the cutoff see min and max.
+  const std::string y =
+      replaced(kSlot2d, "radius: 0.0025", "radius_distribution: {kind: uniform, min: 0.001, max: 0.0025}");
+  const auto cfg = io::parse_case(y, "slot.yaml");
+  EXPECT_DOUBLE_EQ(cfg.sources[0].min_radius(), 0.001);
+  EXPECT_DOUBLE_EQ(cfg.sources[0].max_radius(), 0.0025);
+  cases::SlotSource src(cfg.sources[0], cfg);
+  EXPECT_NEAR(src.mean_particle_measure(), M_PI * (0.001 * 0.001 + 0.001 * 0.0025 + 0.0025 * 0.0025) / 3, 1e-18);
+  EXPECT_DOUBLE_EQ(src.lattice_radius(), 0.0025);
+  const auto mono = io::parse_case(replaced(kSlot2d, "radius: 0.0025", "radius: 0.001"), "slot.yaml");
+  engine::Simulation a(cfg, MPI_COMM_WORLD), b(mono, MPI_COMM_WORLD);
+  EXPECT_DOUBLE_EQ(a.dt(), b.dt());  // the smallest radius sets the time step
+  engine::Simulation run(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(run);
+  while (run.time() < 0.005) run.step();
+  double rmin = 1, rmax = 0;
+  for (const auto& p : run.gather()) rmin = std::min(rmin, p.radius), rmax = std::max(rmax, p.radius);
+  EXPECT_GT(hooks.slots()[0]->injected(), 20u);
+  EXPECT_GE(rmin, 0.001);
+  EXPECT_LE(rmax, 0.0025);
+  EXPECT_LT(rmax - rmin, 0.0015 + 1e-12);
+  EXPECT_GT(rmax - rmin, 0.0005);  // really drawn
+}
+
+// A line source with a radius distribution.
+TEST(SlotSource, LineSourceRadiusDistribution) {
+  const char* y = R"(
+dimension: 2
+domain: {lo: [0, 0], hi: [0.1, 0.1]}
+time: {end: 0.2, dt: auto, collision_steps: 10}
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 1720}
+interactions:
+  - {materials: [sand, sand], restitution: 0.3, friction: 0.5}
+sources:
+  - {type: line, name: fill, material: sand, radius_distribution: {kind: lognormal, median: 0.0015, sigma: 0.2, min: 0.001, max: 0.002},
+     from: [0.01, 0.09], to: [0.09, 0.09], points: 30, rate: 2000, velocity: [0, -1], count: 60, seed: 5}
+neighbor: {max_radius: 0.002}
+)";
+  const auto cfg = io::parse_case(y, "line.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  while (sim.time() < 0.04) sim.step();
+  double rmin = 1, rmax = 0;
+  for (const auto& p : sim.gather()) rmin = std::min(rmin, p.radius), rmax = std::max(rmax, p.radius);
+  EXPECT_GT(hooks.sources()[0]->injected(), 30u);
+  EXPECT_GE(rmin, 0.001);
+  EXPECT_LE(rmax, 0.002);
+  EXPECT_GT(rmax - rmin, 0.0003);
+}
+
+// (6) Same seed: identical particles; another seed: different ones.
+TEST(SlotSource, SeedDeterminesTheStream) {
+  const std::string noisy =
+      replaced(kSlot2d, "    seed: 7", "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}");
+  const auto run = [](const std::string& y) {
+    const auto cfg = io::parse_case(y, "slot.yaml");
+    engine::Simulation sim(cfg, MPI_COMM_WORLD);
+    cases::StandardCaseHooks hooks(cfg);
+    hooks.attach(sim);
+    while (sim.time() < 0.004) sim.step();
+    return sim.gather();
+  };
+  const auto a = run(noisy), b = run(noisy), c = run(replaced(noisy, "seed: 7", "seed: 8"));
+  ASSERT_GT(a.size(), 20u);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].x, b[i].x);
+    EXPECT_EQ(a[i].v, b[i].v);
+  }
+  bool differ = a.size() != c.size();
+  for (std::size_t i = 0; !differ && i < a.size(); ++i) differ = a[i].v != c[i].v;
+  EXPECT_TRUE(differ);
+}
+
+// (7) Case-file errors name the key.
+TEST(SlotSource, ConfigErrorsNameTheKey) {
+  const auto message = [](const std::string& y) {
+    try {
+      io::parse_case(y, "slot.yaml");
+    } catch (const io::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  const auto has = [](const std::string& msg, const std::string& part) { return msg.find(part) != std::string::npos; };
+  std::string m = message(replaced(kSlot2d, "radius: 0.0025",
+                                   "radius: 0.0025\n    radius_distribution: {kind: uniform, min: 0.001, max: 0.002}"));
+  EXPECT_TRUE(has(m, "sources.0.radius_distribution") && has(m, "not both")) << m;
+  m = message(replaced(kSlot2d, "times: [0.0, 0.02, 0.04]", "times: [0.0, 0.04, 0.04]"));
+  EXPECT_TRUE(has(m, "sources.0.speed.times") && has(m, "strictly increasing")) << m;
+  m = message(replaced(kSlot2d, "values: [7.9, 8.0, 8.1]", "values: [7.9, -8.0, 8.1]"));
+  EXPECT_TRUE(has(m, "sources.0.speed.values.1")) << m;
+  m = message(replaced(kSlot2d, "values: [7.9, 8.0, 8.1]", "values: [7.9, 8.0]"));
+  EXPECT_TRUE(has(m, "sources.0.speed.values")) << m;
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    noise: {along_sdd: 0.1}"));
+  EXPECT_TRUE(has(m, "sources.0.noise.along_sdd") && has(m, "unknown key") && has(m, "along_sd")) << m;
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    nozzle: 3"));
+  EXPECT_TRUE(has(m, "sources.0.nozzle") && has(m, "unknown key")) << m;
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    depth: [0, 0.1]"));
+  EXPECT_TRUE(has(m, "sources.0.depth") && has(m, "3-D")) << m;
+  m = message(replaced(kSlot2d, "direction: [0, -1]", "direction: [0, 0]"));
+  EXPECT_TRUE(has(m, "sources.0.direction") && has(m, "zero")) << m;
+  m = message(replaced(kSlot2d, "direction: [0, -1]", "direction: [1, 0]"));
+  EXPECT_TRUE(has(m, "sources.0.direction")) << m;
+  m = message(replaced(kSlot2d, "    end: 0.74\n", ""));
+  EXPECT_TRUE(has(m, "'end'") && has(m, "'count'")) << m;
+  m = message(replaced(kSlot2d, "packing_fraction: 0.8", "packing_fraction: 1.2"));
+  EXPECT_TRUE(has(m, "sources.0.packing_fraction")) << m;
+  m = message(replaced(kSlot2d, "    radius: 0.0025\n", ""));
+  EXPECT_TRUE(has(m, "sources.0.radius") && has(m, "missing")) << m;
+  m = message(replaced(kSlot2d, "radius: 0.0025",
+                       "radius_distribution: {kind: lognormal, median: 0.001, sigma: 0.2, min: 0.002, max: 0.003}"));
+  EXPECT_TRUE(has(m, "sources.0.radius_distribution.max")) << m;
+  EXPECT_EQ(message(kSlot2d), "(no error)");
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power}"));
+  EXPECT_TRUE(has(m, "sources.0.profile.exponent") && has(m, "missing")) << m;
+  // 3-D: depth is required; from/to are [x, y].
+  std::string three = replaced(kSlot2d, "dimension: 2", "dimension: 3");
+  three = replaced(three, "domain: {lo: [-0.05, 0.0], hi: [0.05, 0.52]}",
+                   "domain: {lo: [-0.05, 0.0, -0.1], hi: [0.05, 0.52, 0.1]}");
+  three = replaced(three, "gravity: [0, -9.81]", "gravity: [0, -9.81, 0]");
+  three = replaced(three, "direction: [0, -1]", "direction: [0, -1, 0]");
+  m = message(three);
+  EXPECT_TRUE(has(m, "sources.0.depth") && has(m, "missing")) << m;
+  EXPECT_EQ(message(replaced(three, "    seed: 7", "    seed: 7\n    depth: [-0.05, 0.05]")), "(no error)");
+  m = message(replaced(three, "    seed: 7", "    seed: 7\n    depth: [0.05, -0.05]"));
+  EXPECT_TRUE(has(m, "sources.0.depth")) << m;
+}
+
+// (8) A restart from a saved state continues the injection bitwise.
+TEST(SlotSource, ContinuesExactlyFromSavedState) {
+  const std::string y = replaced(kSlot2d, "    seed: 7",
+                                 "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}") +
+                        "deterministic: true\n";
+  const auto cfg = io::parse_case(y, "slot.yaml");
+  engine::Simulation a(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks ha(cfg);
+  ha.attach(a);
+  // Save in a step whose hook added particles (they join at the next rebuild, so the state must carry them).
+  while (a.time() < 0.004 || !a.rebuilt_this_step() || a.extra_state().count("source.shot.pending") == 0) a.step();
+  const auto& sa_src = *ha.slots()[0];
+  const std::size_t at_save = sa_src.injected();
+  ASSERT_GT(at_save, 0u);
+  const auto state = a.export_state();
+  ASSERT_EQ(state.extra.at("source.shot").size(), 10u);
+  engine::Simulation b(cfg, MPI_COMM_WORLD, state);
+  cases::StandardCaseHooks hb(cfg);
+  hb.attach(b);
+  const auto& sb_src = *hb.slots()[0];
+  EXPECT_EQ(sb_src.injected(), at_save);
+  EXPECT_EQ(sb_src.rows(), sa_src.rows());
+  for (int k = 0; k < 600; ++k) {
+    a.step();
+    b.step();
+  }
+  EXPECT_GT(sa_src.injected(), at_save);
+  EXPECT_EQ(sa_src.injected(), sb_src.injected());
+  EXPECT_EQ(sa_src.deficit(), sb_src.deficit());
+  EXPECT_EQ(a.extra_state().at("source.shot"), b.extra_state().at("source.shot"));
+  const auto pa = a.gather(), pb = b.gather();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (std::size_t i = 0; i < pa.size(); ++i) {
+    ASSERT_EQ(pa[i].id, pb[i].id);
+    EXPECT_EQ(pa[i].x, pb[i].x) << "id " << pa[i].id;
+    EXPECT_EQ(pa[i].v, pb[i].v) << "id " << pa[i].id;
+  }
+}
+
+}  // namespace
