@@ -273,6 +273,32 @@ TEST(SlotSource, NoiseStatistics) {
   EXPECT_NEAR(sdc, 1 / std::sqrt(3.0), 5e-3);
   EXPECT_LE(cmax, 1.0);
   EXPECT_GT(cmax, 0.99);
+  // 3-D: across noise along both transverse axes (x and z for a downward inflow through an x-z slot).
+  {
+    const char* y3 = R"(
+dimension: 3
+domain: {lo: [-0.03, 0.0, -0.02], hi: [0.03, 0.25, 0.02]}
+time: {end: 0.02, dt: auto}
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 1720}
+interactions:
+  - {materials: [sand, sand], restitution: 0.3, friction: 0.5}
+sources:
+  - {type: slot, material: sand, radius: 0.0025, from: [-0.01, 0.24], to: [0.01, 0.24], depth: [-0.01, 0.01],
+     direction: [0, -1, 0], speed: {times: [0], values: [5.0]}, packing_fraction: 0.4, count: 10,
+     noise: {across_max: 1.0}}
+)";
+    const auto c3 = io::parse_case(y3, "slot3.yaml");
+    cases::SlotSource s3(c3.sources[0], c3);
+    double sx = 0, sz = 0, sy = 0;
+    for (int i = 0; i < n; ++i) {
+      const Vec3 v = s3.draw_velocity(s3.rng(), 0.0, 0.01);
+      sx += v.x() * v.x(), sz += v.z() * v.z(), sy += (v.y() + 5.0) * (v.y() + 5.0);
+    }
+    EXPECT_NEAR(std::sqrt(sx / n), 1 / std::sqrt(3.0), 5e-3);
+    EXPECT_NEAR(std::sqrt(sz / n), 1 / std::sqrt(3.0), 5e-3);
+    EXPECT_NEAR(sy, 0.0, 1e-20);  // no along noise asked for
+  }
   // Without noise (the default) the velocity is exactly U along the direction.
   const auto quiet = io::parse_case(kSlot2d, "slot.yaml");
   cases::SlotSource q(quiet.sources[0], quiet);
@@ -302,6 +328,48 @@ TEST(SlotSource, ProfileMeanIsTheSpeed) {
   const auto parab =
       slot_config(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, exponent: 2}"));
   EXPECT_NEAR(cases::profile_factor(parab, 0.5), 1.5, 1e-15);  // the parabola's centre: 3/2 of the mean
+}
+
+// The placement follows the profile: with a parabolic profile (and credit well below the lattice's
+// capacity, ~1 particle per row) particles go nearer the centre than with a flat one: mean |2s/W - 1|
+// about 0.38 on this lattice if the choice were exactly proportional to u(s), 0.5 if flat.
+TEST(SlotSource, ProfileWeightsThePlacement) {
+  const auto mean_offcentre = [](const std::string& prof) {
+    std::string y = replaced(kSlot2d, "packing_fraction: 0.8", "packing_fraction: 0.15");
+    y = replaced(y, "    seed: 7", "    seed: 7\n    profile: " + prof);
+    const auto cfg = io::parse_case(y, "slot.yaml");
+    engine::Simulation sim(cfg, MPI_COMM_WORLD);
+    cases::StandardCaseHooks hooks(cfg);
+    hooks.attach(sim);
+    // Where each particle was placed (its first step; one rank holds it), before collisions move it.
+    double sum = 0;
+    std::size_t count = 0;
+    GlobalId seen = -1;
+    sim.add_hook([&](engine::Simulation& s) {
+      const auto& p = s.particles();
+      GlobalId top = seen;
+      for (std::size_t i = 0; i < p.n_local; ++i)
+        if (p.gid[i] > seen) {
+          sum += std::abs(p.x[i].x()) / 0.02;
+          ++count;
+          top = std::max(top, p.gid[i]);
+        }
+      long long t = top;
+      MPI_Allreduce(MPI_IN_PLACE, &t, 1, MPI_LONG_LONG, MPI_MAX, s.comm());
+      seen = static_cast<GlobalId>(t);
+    });
+    while (sim.time() < 0.06) sim.step();
+    double tot[2] = {sum, static_cast<double>(count)};
+    MPI_Allreduce(MPI_IN_PLACE, tot, 2, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    return std::make_pair(tot[0] / tot[1], static_cast<std::size_t>(tot[1]));
+  };
+  const auto [flat, nf] = mean_offcentre("{kind: flat}");
+  const auto [parab, np] = mean_offcentre("{kind: power, exponent: 2}");
+  if (sim_rank0())
+    std::printf("[profile] mean |2s/W - 1| of placed particles: flat %.4f (%zu), parabola %.4f (%zu)\n", flat, nf,
+                parab, np);
+  EXPECT_LT(parab, flat - 0.05);
+  EXPECT_EQ(nf, np);  // the profile leaves the rate alone
 }
 
 // (5) Radius distributions: sample moments against the closed forms.
