@@ -29,6 +29,7 @@ walls:
   - {type: polygon, name: roof_right, material: steel, vertices: [[0.26, 0.5, -0.005], [0.48, 0.5, -0.005], [0.48, 0.5, 0.03], [0.26, 0.5, 0.03]]}
   - {type: polygon, name: slot_left, material: steel, vertices: [[0.22, 0.5, -0.005], [0.22, 0.53, -0.005], [0.22, 0.53, 0.03], [0.22, 0.5, 0.03]]}
   - {type: polygon, name: slot_right, material: steel, vertices: [[0.26, 0.5, -0.005], [0.26, 0.53, -0.005], [0.26, 0.53, 0.03], [0.26, 0.5, 0.03]]}
+  - {type: polygon, name: slot_cap, material: steel, vertices: [[0.22, 0.53, -0.005], [0.26, 0.53, -0.005], [0.26, 0.53, 0.03], [0.22, 0.53, 0.03]]}
   - {type: polygon, name: rib1_bottom, material: steel, vertices: [[0.42, 0.1, -0.005], [0.48, 0.1, -0.005], [0.48, 0.1, 0.03], [0.42, 0.1, 0.03]]}
   - {type: polygon, name: rib1_tip, material: steel, vertices: [[0.42, 0.1, -0.005], [0.42, 0.12, -0.005], [0.42, 0.12, 0.03], [0.42, 0.1, 0.03]]}
   - {type: polygon, name: rib1_top, material: steel, vertices: [[0.42, 0.12, -0.005], [0.48, 0.12, -0.005], [0.48, 0.12, 0.03], [0.42, 0.12, 0.03]]}
@@ -43,8 +44,8 @@ sources:
     name: shot
     material: sand
     radius: 0.0025
-    from: [0.22262, 0.515, 0]
-    to: [0.25738, 0.515, 0]
+    from: [0.22262, 0.515]
+    to: [0.25738, 0.515]
     depth: [0, 0.025]
     direction: [0, -1, 0]
     speed: {times: [0, 0.12995, 0.25665, 0.38335], values: [7.4825, 7.4825, 7.4825, 7.4825]}
@@ -58,9 +59,9 @@ probes:
     cavity2: {lo: [0.42, 0.12], hi: [0.48, 0.2]}
     cavity3: {lo: [0.42, 0.22], hi: [0.48, 0.3]}
     cavity4: {lo: [0.42, 0.32], hi: [0.48, 0.5]}
-    corner1: {lo: [0.41, 0.09], hi: [0.42, 0.1]}
-    corner2: {lo: [0.41, 0.19], hi: [0.42, 0.2]}
-    corner3: {lo: [0.41, 0.29], hi: [0.42, 0.3]}
+    corner1: {lo: [0.42, 0.09], hi: [0.43, 0.1]}
+    corner2: {lo: [0.42, 0.19], hi: [0.43, 0.2]}
+    corner3: {lo: [0.42, 0.29], hi: [0.43, 0.3]}
     top_band: {lo: [0, 0.48], hi: [0.48, 0.5]}
     chamber: {lo: [0, 0], hi: [0.48, 0.5]}
   filling:

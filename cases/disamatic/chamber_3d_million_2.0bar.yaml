@@ -38,6 +38,7 @@ walls:
   - {type: polygon, name: roof_right, material: steel, vertices: [[0.26, 0.5, -0.002], [0.48, 0.5, -0.002], [0.48, 0.5, 0.034], [0.26, 0.5, 0.034]]}
   - {type: polygon, name: slot_left, material: steel, vertices: [[0.22, 0.5, -0.002], [0.22, 0.53, -0.002], [0.22, 0.53, 0.034], [0.22, 0.5, 0.034]]}
   - {type: polygon, name: slot_right, material: steel, vertices: [[0.26, 0.5, -0.002], [0.26, 0.53, -0.002], [0.26, 0.53, 0.034], [0.26, 0.5, 0.034]]}
+  - {type: polygon, name: slot_cap, material: steel, vertices: [[0.22, 0.53, -0.002], [0.26, 0.53, -0.002], [0.26, 0.53, 0.034], [0.22, 0.53, 0.034]]}
   - {type: polygon, name: rib1_bottom, material: steel, vertices: [[0.42, 0.1, -0.002], [0.48, 0.1, -0.002], [0.48, 0.1, 0.034], [0.42, 0.1, 0.034]]}
   - {type: polygon, name: rib1_tip, material: steel, vertices: [[0.42, 0.1, -0.002], [0.42, 0.12, -0.002], [0.42, 0.12, 0.034], [0.42, 0.1, 0.034]]}
   - {type: polygon, name: rib1_top, material: steel, vertices: [[0.42, 0.12, -0.002], [0.48, 0.12, -0.002], [0.48, 0.12, 0.034], [0.42, 0.12, 0.034]]}
@@ -52,8 +53,8 @@ sources:
     name: shot
     material: sand
     radius: 0.001
-    from: [0.22105, 0.515, 0]
-    to: [0.25895, 0.515, 0]
+    from: [0.22105, 0.515]
+    to: [0.25895, 0.515]
     depth: [0, 0.032]
     direction: [0, -1, 0]
     speed: {times: [0, 0.15025, 0.29675, 0.44325], values: [6.4713, 6.4713, 6.4713, 6.4713]}
@@ -67,9 +68,9 @@ probes:
     cavity2: {lo: [0.42, 0.12], hi: [0.48, 0.2]}
     cavity3: {lo: [0.42, 0.22], hi: [0.48, 0.3]}
     cavity4: {lo: [0.42, 0.32], hi: [0.48, 0.5]}
-    corner1: {lo: [0.41, 0.09], hi: [0.42, 0.1]}
-    corner2: {lo: [0.41, 0.19], hi: [0.42, 0.2]}
-    corner3: {lo: [0.41, 0.29], hi: [0.42, 0.3]}
+    corner1: {lo: [0.42, 0.09], hi: [0.43, 0.1]}
+    corner2: {lo: [0.42, 0.19], hi: [0.43, 0.2]}
+    corner3: {lo: [0.42, 0.29], hi: [0.43, 0.3]}
     top_band: {lo: [0, 0.48], hi: [0.48, 0.5]}
     chamber: {lo: [0, 0], hi: [0.48, 0.5]}
   filling:

@@ -29,6 +29,7 @@ walls:
   - {type: polygon, name: roof_right, material: steel, vertices: [[0.07, 0.125, -0.004], [0.12, 0.125, -0.004], [0.12, 0.125, 0.024], [0.07, 0.125, 0.024]]}
   - {type: polygon, name: slot_left, material: steel, vertices: [[0.05, 0.125, -0.004], [0.05, 0.141, -0.004], [0.05, 0.141, 0.024], [0.05, 0.125, 0.024]]}
   - {type: polygon, name: slot_right, material: steel, vertices: [[0.07, 0.125, -0.004], [0.07, 0.141, -0.004], [0.07, 0.141, 0.024], [0.07, 0.125, 0.024]]}
+  - {type: polygon, name: slot_cap, material: steel, vertices: [[0.05, 0.141, -0.004], [0.07, 0.141, -0.004], [0.07, 0.141, 0.024], [0.05, 0.141, 0.024]]}
   - {type: polygon, name: rib1_bottom, material: steel, vertices: [[0.105, 0.025, -0.004], [0.12, 0.025, -0.004], [0.12, 0.025, 0.024], [0.105, 0.025, 0.024]]}
   - {type: polygon, name: rib1_tip, material: steel, vertices: [[0.105, 0.025, -0.004], [0.105, 0.03, -0.004], [0.105, 0.03, 0.024], [0.105, 0.025, 0.024]]}
   - {type: polygon, name: rib1_top, material: steel, vertices: [[0.105, 0.03, -0.004], [0.12, 0.03, -0.004], [0.12, 0.03, 0.024], [0.105, 0.03, 0.024]]}
@@ -43,8 +44,8 @@ sources:
     name: shot
     material: sand
     radius: 0.002
-    from: [0.0521, 0.133, 0]
-    to: [0.0679, 0.133, 0]
+    from: [0.0521, 0.133]
+    to: [0.0679, 0.133]
     depth: [0, 0.02]
     direction: [0, -1, 0]
     speed: {times: [0, 0.040514, 0.080016, 0.11952], values: [3, 3, 3, 3]}
@@ -58,9 +59,9 @@ probes:
     cavity2: {lo: [0.105, 0.03], hi: [0.12, 0.05]}
     cavity3: {lo: [0.105, 0.055], hi: [0.12, 0.075]}
     cavity4: {lo: [0.105, 0.08], hi: [0.12, 0.125]}
-    corner1: {lo: [0.095, 0.015], hi: [0.105, 0.025]}
-    corner2: {lo: [0.095, 0.04], hi: [0.105, 0.05]}
-    corner3: {lo: [0.095, 0.065], hi: [0.105, 0.075]}
+    corner1: {lo: [0.105, 0.015], hi: [0.115, 0.025]}
+    corner2: {lo: [0.105, 0.04], hi: [0.115, 0.05]}
+    corner3: {lo: [0.105, 0.065], hi: [0.115, 0.075]}
     top_band: {lo: [0, 0.113], hi: [0.12, 0.125]}
     chamber: {lo: [0, 0], hi: [0.12, 0.125]}
   filling:

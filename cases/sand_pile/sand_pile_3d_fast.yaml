@@ -7,7 +7,7 @@
 # at_rest: 2 mm/s r.m.s. (m v^2 / 2 = 1.8e-11 J per sphere).
 # Geometry (mm, y up, x = 0 the rig's axis; as sand_pile_2d.yaml): table plane y = 0; box: floor y = 7,
 #   inner walls x = +-60, outer x = +-67, rim y = 82; hopper: straight sloped sides from the orifice
-#   (x = +-20, y = 251) to the top (x = +-90, y = 401); lid at the orifice, removed at t = 0.5 s.
+#   (x = +-20, y = 251) to the top (x = +-90, y = 401); lid at the orifice, removed at t = 0.25 s.
 #   Slice depth D = 10 mm = 5 diameters, periodic in z; every wall is a rectangle from
 #   z = -2 to 12 mm (2R beyond the periodic range on each side).
 # Fill: 18653 spheres (m = 8.796e-06 kg) = the 2-D fast case's bed (3399 discs of R = 1 mm at solid fraction 0.82)
@@ -37,7 +37,7 @@ walls:
   - {type: polygon, name: box_right_outer, material: steel, vertices: [[0.067, 0, -0.002], [0.067, 0.082, -0.002], [0.067, 0.082, 0.012], [0.067, 0, 0.012]]}
   - {type: polygon, name: hopper_left, material: steel, vertices: [[-0.02, 0.251, -0.002], [-0.09, 0.401, -0.002], [-0.09, 0.401, 0.012], [-0.02, 0.251, 0.012]]}
   - {type: polygon, name: hopper_right, material: steel, vertices: [[0.02, 0.251, -0.002], [0.09, 0.401, -0.002], [0.09, 0.401, 0.012], [0.02, 0.251, 0.012]]}
-  - {type: polygon, name: lid, material: steel, remove_at: 0.5, vertices: [[-0.02, 0.251, -0.002], [0.02, 0.251, -0.002], [0.02, 0.251, 0.012], [-0.02, 0.251, 0.012]]}
+  - {type: polygon, name: lid, material: steel, remove_at: 0.25, vertices: [[-0.02, 0.251, -0.002], [0.02, 0.251, -0.002], [0.02, 0.251, 0.012], [-0.02, 0.251, 0.012]]}
 particles:
   - {type: random_fill, material: sand, radius: 0.001, count: 247, seed: 21, region: {lo: [-0.0192333, 0.2515, 0], hi: [0.0192333, 0.2615, 0.01]}}
   - {type: random_fill, material: sand, radius: 0.001, count: 308, seed: 22, region: {lo: [-0.0239, 0.2615, 0], hi: [0.0239, 0.2715, 0.01]}}
@@ -63,6 +63,6 @@ probes:
     rest_speed: 0.05
     overlap_every: 500
 stop:
-  at_rest: {after: 0.8, energy_per_particle: 1.8e-11, hold: 0.05, every: 200}
+  at_rest: {after: 0.55, energy_per_particle: 1.8e-11, hold: 0.05, every: 200}
 neighbor: {max_radius: 0.001}
 output: {thermo_every: 20000, final_state: true}

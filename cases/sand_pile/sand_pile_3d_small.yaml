@@ -9,7 +9,7 @@
 # at_rest: 2 mm/s r.m.s. (m v^2 / 2 per sphere).
 # Geometry (mm, y up, x = 0 the rig's axis; as sand_pile_2d.yaml): table plane y = 0; box: floor y = 7,
 #   inner walls x = +-60, outer x = +-67, rim y = 82; hopper: straight sloped sides from the orifice
-#   (x = +-20, y = 251) to the top (x = +-90, y = 401); lid at the orifice, removed at t = 0.5 s.
+#   (x = +-20, y = 251) to the top (x = +-90, y = 401); lid at the orifice, removed at t = 0.25 s.
 #   Slice depth D = 20 mm = 5 diameters, periodic in z; every wall is a rectangle from
 #   z = -4 to 24 mm (2R beyond the periodic range on each side).
 # Fill: 4663 spheres (m = 7.037e-05 kg) = the 2-D fast case's bed (3399 discs of R = 1 mm at solid fraction 0.82)
@@ -39,7 +39,7 @@ walls:
   - {type: polygon, name: box_right_outer, material: steel, vertices: [[0.067, 0, -0.004], [0.067, 0.082, -0.004], [0.067, 0.082, 0.024], [0.067, 0, 0.024]]}
   - {type: polygon, name: hopper_left, material: steel, vertices: [[-0.02, 0.251, -0.004], [-0.09, 0.401, -0.004], [-0.09, 0.401, 0.024], [-0.02, 0.251, 0.024]]}
   - {type: polygon, name: hopper_right, material: steel, vertices: [[0.02, 0.251, -0.004], [0.09, 0.401, -0.004], [0.09, 0.401, 0.024], [0.02, 0.251, 0.024]]}
-  - {type: polygon, name: lid, material: steel, remove_at: 0.5, vertices: [[-0.02, 0.251, -0.004], [0.02, 0.251, -0.004], [0.02, 0.251, 0.024], [-0.02, 0.251, 0.024]]}
+  - {type: polygon, name: lid, material: steel, remove_at: 0.25, vertices: [[-0.02, 0.251, -0.004], [0.02, 0.251, -0.004], [0.02, 0.251, 0.024], [-0.02, 0.251, 0.024]]}
 particles:
   - {type: random_fill, material: sand, radius: 0.002, count: 89, seed: 21, region: {lo: [-0.0184667, 0.252, 0], hi: [0.0184667, 0.267, 0.02]}}
   - {type: random_fill, material: sand, radius: 0.002, count: 123, seed: 22, region: {lo: [-0.0254667, 0.267, 0], hi: [0.0254667, 0.282, 0.02]}}
@@ -60,6 +60,6 @@ probes:
     rest_speed: 0.05
     overlap_every: 200
 stop:
-  at_rest: {after: 0.8, energy_per_particle: 1.4e-10, hold: 0.05, every: 200}
+  at_rest: {after: 0.55, energy_per_particle: 1.4e-10, hold: 0.05, every: 200}
 neighbor: {max_radius: 0.002}
 output: {thermo_every: 10000, final_state: true}

@@ -126,6 +126,7 @@ def walls_3d(g, z0, z1):
     s += polygon("chamber_floor", (0, 0), (W, 0), z0, z1)
     s += polygon("roof_left", (0, H), (x0, H), z0, z1) + polygon("roof_right", (x1, H), (W, H), z0, z1)
     s += polygon("slot_left", (x0, H), (x0, H + n), z0, z1) + polygon("slot_right", (x1, H), (x1, H + n), z0, z1)
+    s += polygon("slot_cap", (x0, H + n), (x1, H + n), z0, z1)   # as in 2-D: the neck is capped above the inlet
     for k, b in enumerate(g["rib_bottoms"]):
         t = b + g["rib_thick"]
         s += polygon(f"rib{k + 1}_bottom", (g["tip"], b), (W, b), z0, z1)
@@ -209,7 +210,7 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append("  - type: slot\n    name: shot\n    material: sand\n")
     lines.append(f"    radius: {R:.4g}\n")
     zc = ", 0" if three else ""
-    lines.append(f"    from: [{g['x0'] + R * 1.05:.5g}, {y_in:.5g}{zc}]\n    to: [{g['x1'] - R * 1.05:.5g}, {y_in:.5g}{zc}]\n")
+    lines.append(f"    from: [{g['x0'] + R * 1.05:.5g}, {y_in:.5g}]\n    to: [{g['x1'] - R * 1.05:.5g}, {y_in:.5g}]\n")
     if three:
         lines.append(f"    depth: [0, {depth:.5g}]\n")
     lines.append(f"    direction: [0, -1{zc}]\n")

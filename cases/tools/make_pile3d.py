@@ -29,7 +29,7 @@ V_IMPACT = 2.5           # m/s: as the 2-D cases (fall from the lid to the box f
 N_2D, R_2D, PHI_BED_2D = 3399, 0.001, 0.82   # the 2-D fast case's fill
 PHI_BED_3D = 0.60        # CHOICE: random packing of the settled 3-D bed
 PHI_RSA = 0.27           # CHOICE: solid fraction of the random placement (RSA jams at ~0.38)
-LID_TIME = 0.50          # s: the lid is removed after the fill has settled on it
+LID_TIME = 0.25          # s: the lid is removed after the fill has settled on it (the random fill is at rest on the lid by ~0.17 s)
 # rig (m): orifice x = +-0.020 at y = 0.251, hopper top x = +-0.090 at y = 0.401, box floor 0.007, rim 0.082
 X_ORI, Y_ORI, X_TOP, Y_TOP = 0.020, 0.251, 0.090, 0.401
 FLOOR, RIM, X_IN, X_OUT = 0.007, 0.082, 0.060, 0.067
