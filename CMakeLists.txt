@@ -51,6 +51,7 @@ add_library(sandshot_lib
   src/cases/case_hooks.cpp
   src/cases/sources.cpp
   src/cases/probes.cpp
+  src/effects/air_drag.cpp
 )
 target_include_directories(sandshot_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(sandshot_lib SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})

@@ -10,6 +10,7 @@ add_executable(sandshot_unit_tests
   unit/test_config.cpp
   unit/test_lammps_data.cpp
   unit/test_contact_law.cpp
+  unit/test_effects.cpp
 )
 target_link_libraries(sandshot_unit_tests PRIVATE sandshot_lib GTest::gtest GTest::gtest_main)
 sandshot_set_warnings(sandshot_unit_tests)
@@ -28,12 +29,19 @@ add_executable(sandshot_physics_tests
   physics/test_chung_ooi.cpp
   physics/test_rolling_sliding.cpp
   physics/test_cohesion_energy.cpp
+  physics/test_effects.cpp
 )
 target_link_libraries(sandshot_physics_tests PRIVATE sandshot_lib GTest::gtest)
 target_include_directories(sandshot_physics_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_physics_tests)
 target_compile_definitions(sandshot_physics_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(sandshot_physics_tests PROPERTIES LABELS physics DISCOVERY_TIMEOUT 60)
+# The liquid-bridge pair across two ranks: the bridged partner must reach the other rank as a ghost.
+add_test(NAME physics_bridge_np2
+         COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:sandshot_physics_tests>
+                 --gtest_filter=LiquidBridge.Pair*:LiquidBridge.Nothing*)
+set_tests_properties(physics_bridge_np2 PROPERTIES LABELS physics TIMEOUT 120
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
 # Tier 2: MPI consistency (tests/mpi): the same cases at 1-4 ranks against a 1-rank reference, invariant
 # checkers, neighbour lists against brute force. One executable, run under mpirun at each rank count.

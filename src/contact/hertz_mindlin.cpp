@@ -15,6 +15,7 @@ PairLaw PairLaw::make(const Material& a, const Material& b, const PairInput& in,
   if (!(in.friction >= 0.0)) throw std::invalid_argument("friction must be >= 0");
   if (!(in.rolling_friction >= 0.0)) throw std::invalid_argument("rolling friction must be >= 0");
   if (!(in.cohesion_energy >= 0.0)) throw std::invalid_argument("cohesion energy must be >= 0");
+  if (!(in.bridge_range >= 0.0)) throw std::invalid_argument("bridge range must be >= 0");
   if (!(in.rolling_damping_ratio >= 0.0)) throw std::invalid_argument("rolling damping ratio must be >= 0");
   PairLaw law;
   const double na = a.poisson_ratio, nb = b.poisson_ratio;
@@ -32,6 +33,7 @@ PairLaw PairLaw::make(const Material& a, const Material& b, const PairInput& in,
   law.rolling_friction = in.rolling_friction;
   law.rolling_damping_ratio = in.rolling_damping_ratio;
   law.pulloff_per_radius = 1.5 * M_PI * in.cohesion_energy;
+  law.bridge_range = in.bridge_range;
   return law;
 }
 

@@ -1,3 +1,4 @@
+#include <sandshot/effects/air_drag.hpp>
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/parallel/partition.hpp>
 
@@ -135,7 +136,20 @@ void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
   if (per_material.empty()) throw io::ConfigError(config_.file + ": no particles and no neighbor.min_radius/max_radius to size the time step");
   limits_ = timestep_limits(config_, per_material);
   skin_ = config_.neighbor.skin > 0 ? config_.neighbor.skin : 0.2 * r_min;
-  range_ = 0.0;  // the contact law acts only in contact
+  // Reach beyond contact: the largest liquid-bridge rupture gap, bridge_range x R_eq, with R_eq at most
+  // R_max (a wall) and R_max / 2 for a pair (conservatively R_max for both). Widens the neighbour cutoff
+  // and, through the decomposition's cutoff, the ghost layer.
+  range_ = 0.0;
+  bridging_ = false;
+  for (const auto& l : laws_)
+    if (l.bridge_range > 0.0) {
+      bridging_ = true;
+      range_ = std::max(range_, l.bridge_range * r_max_);
+    }
+  if (config_.effects.air_drag.enabled) {
+    effects::AirDrag drag(config_.effects.air_drag, dimension_);
+    body_forces_.push_back([drag](ParticleStore& p, std::size_t n, double t) { drag(p, n, t); });
+  }
 
   const double cutoff = 2 * r_max_ + range_ + skin_;
   Vec3 lo = config_.domain.lo, hi = config_.domain.hi;
@@ -386,6 +400,13 @@ void Simulation::run_steps(long n) {
   for (long k = 0; k < n; ++k) step();
 }
 
+void Simulation::add_body_force(BodyForce force) {
+  force(p_, p_.n_local, time_);
+  if (dimension_ == 2)
+    for (std::size_t i = 0; i < p_.n_local; ++i) p_.force[i][2] = 0;
+  body_forces_.push_back(std::move(force));
+}
+
 void Simulation::compute_forces() {
   {
     ScopedTimer t(times_.integrate);
@@ -394,6 +415,7 @@ void Simulation::compute_forces() {
       p_.force[i] = i < p_.n_local ? Vec3(p_.mass[i] * config_.gravity) : Vec3::Zero();
       p_.torque[i] = Vec3::Zero();
     }
+    for (const auto& f : body_forces_) f(p_, p_.n_local, time_);
     if (dimension_ == 2)
       for (std::size_t i = 0; i < p_.n_local; ++i) p_.force[i][2] = 0;
   }
@@ -430,16 +452,24 @@ void Simulation::pair_forces() {
       const double rsum = p_.radius[a] + p_.radius[b];
       const double r2 = d.squaredNorm();
       auto& hist = pairs_.history[static_cast<std::size_t>(k)];
+      const double ra = p_.radius[a], rb = p_.radius[b];
       if (r2 >= rsum * rsum) {
         hist = contact::ContactHistory{};
-        if constexpr (Deterministic) {
-          const auto ku = static_cast<std::size_t>(k);
-          pair_force_[ku] = pair_torque_i_[ku] = pair_torque_j_[ku] = Vec3::Zero();
+        // Apart: only a liquid bridge (gap below bridge_range x R_eq) acts; evaluate() gives its pull.
+        bool bridged = false;
+        if (bridging_) {
+          const double reach = rsum + law(p_.material[a], p_.material[b]).bridge_range * (ra * rb / rsum);
+          bridged = r2 < reach * reach;
         }
-        continue;
+        if (!bridged) {
+          if constexpr (Deterministic) {
+            const auto ku = static_cast<std::size_t>(k);
+            pair_force_[ku] = pair_torque_i_[ku] = pair_torque_j_[ku] = Vec3::Zero();
+          }
+          continue;
+        }
       }
       const double dist = std::sqrt(r2);
-      const double ra = p_.radius[a], rb = p_.radius[b];
       g.normal = d * (1.0 / dist);
       g.overlap = rsum - dist;
       // Lever arms to the middle of the overlap: they add up to the centre distance, so the pair's
@@ -503,7 +533,9 @@ void Simulation::wall_forces() {
       const auto cp = geometry::closest_point(prim, wall.displacement(time_), p_.x[i]);
       const double r = p_.radius[i];
       const double overlap = r - cp.distance;
-      if (overlap <= 0) {
+      const auto& pw_law = law(p_.material[i], wall.material);
+      // Apart (overlap <= 0): only a liquid bridge within bridge_range x R (wall R_eq = R) acts.
+      if (overlap <= 0 && !(pw_law.bridge_range > 0 && -overlap < pw_law.bridge_range * r)) {
         hist = contact::ContactHistory{};
         continue;
       }
@@ -531,7 +563,7 @@ void Simulation::wall_forces() {
       g.v_rel = p_.v[i] - wall.velocity;
       g.omega_i = p_.omega[i];
       g.omega_j = Vec3::Zero();
-      const auto res = contact::evaluate(law(p_.material[i], wall.material), g, hist, dt);
+      const auto res = contact::evaluate(pw_law, g, hist, dt);
       p_.force[i] += res.force_i;
       p_.torque[i] += res.torque_i;
     }

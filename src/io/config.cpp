@@ -356,6 +356,7 @@ class Parser {
       for (const auto& item : v->sequence()) cfg.sources.push_back(source(item, cfg));
     if (auto v = root.get("probes")) cfg.probes = probes(*v);
     if (auto v = root.get("stop")) cfg.stop = stop(*v);
+    if (auto v = root.get("effects")) cfg.effects = effects(*v);
     root.done();
 
     check_pairs(cfg, inter, root);
@@ -476,12 +477,84 @@ class Parser {
     if (auto r = m.get("rolling_friction")) it.input.rolling_friction = non_negative(*r);
     if (auto w = m.get("cohesion_energy")) it.input.cohesion_energy = non_negative(*w);
     if (auto z = m.get("rolling_damping_ratio")) it.input.rolling_damping_ratio = non_negative(*z);
+    if (auto b = m.get("bridge_range")) {
+      it.input.bridge_range = non_negative(*b);
+      require(it.input.bridge_range <= 1.0, *b, "must be in [0, 1] (rupture gap / R_eq), got " + b->node().Scalar());
+      require(it.input.bridge_range == 0.0 || it.input.cohesion_energy > 0.0, *b,
+              "a liquid bridge needs cohesion_energy > 0 (its force starts at the pull-off 1.5 pi R_min W)");
+    }
     it.input.tangential_damping = m.boolean("tangential_damping", true);
     m.done();
     for (const auto& other : cfg.interactions)
       if ((other.a == it.a && other.b == it.b) || (other.a == it.b && other.b == it.a))
         names.fail("the pair (" + it.a + ", " + it.b + ") is defined twice");
     return it;
+  }
+
+  EffectsConfig effects(const Value& v) {
+    const Map m = v.map();
+    EffectsConfig e;
+    if (auto a = m.get("air_drag")) e.air_drag = air_drag(*a);
+    m.done();
+    return e;
+  }
+
+  AirDragConfig air_drag(const Value& v) {
+    const Map m = v.map();
+    AirDragConfig a;
+    a.enabled = m.boolean("enabled", true);
+    const Map gas = m.need("gas").map();
+    a.gas_density = positive(gas.need("density"));
+    a.gas_viscosity = positive(gas.need("viscosity"));
+    gas.done();
+    if (auto l = m.get("law")) a.law = l->choice({"di_felice"});
+    if (auto p = m.get("porosity")) {
+      if (p->is_scalar() && p->node().Scalar() == "local")
+        p->fail("'local' voidage is not implemented (one-way coupling: give a constant in (0, 1])");
+      a.porosity = p->number();
+      require(a.porosity > 0 && a.porosity <= 1.0, *p, "must be in (0, 1], got " + p->node().Scalar());
+    }
+    a.field = gas_field(m.need("field"));
+    m.done();
+    return a;
+  }
+
+  GasFieldConfig gas_field(const Value& v) {
+    const Map m = v.map();
+    GasFieldConfig f;
+    f.kind = m.need("kind").choice({"uniform", "jet"});
+    if (f.kind == "uniform") {
+      f.velocity = m.need("velocity").vec(dim_);
+    } else {
+      f.slot_center = m.need("slot_center").vec(dim_);
+      f.slot_width = positive(m.need("slot_width"));
+      if (auto d = m.get("direction")) {
+        f.direction = d->vec(dim_);
+        require(f.direction.norm() > 0, *d, "must not be the zero vector");
+        require(dim_ == 2 || f.direction.z() == 0.0, *d, "the jet lies in the x-y plane: z must be 0");
+        f.direction.normalize();
+      }
+      f.speed = non_negative(m.need("speed"));
+      if (auto s = m.get("spread")) {
+        f.spread = non_negative(*s);
+        require(f.spread < 90.0, *s, "must be in [0, 90) degrees, got " + s->node().Scalar());
+      }
+      if (auto p = m.get("profile")) f.profile = p->choice({"top_hat", "gaussian"});
+      if (auto l = m.get("length")) f.length = positive(*l);
+      if (auto b = m.get("vent_band")) {
+        f.vent_band = non_negative(*b);
+        require(std::isfinite(f.length), *b, "needs length (the axial distance from the slot to the floor)");
+        require(f.vent_band <= f.length, *b, "must not exceed length");
+      }
+    }
+    if (auto s = m.get("start")) f.start = non_negative(*s);
+    if (auto r = m.get("ramp")) f.ramp = non_negative(*r);
+    if (auto e = m.get("end")) {
+      f.end = positive(*e);
+      require(f.end > f.start, *e, "must be after start");
+    }
+    m.done();
+    return f;
   }
 
   fs::path resolve(const std::string& file) const {

@@ -1,7 +1,8 @@
 #pragma once
 // Hertz-Mindlin contact law with non-linear (Tsuji-type) damping, Coulomb-limited incremental
-// tangential spring, constant pull-off cohesion (the seed paper's "JKR" model) and constant-torque
-// rolling resistance with an elastic regularisation. A small value type: built once from physical
+// tangential spring, constant pull-off cohesion (the seed paper's "JKR" model; optionally continued
+// beyond contact by a liquid bridge, bridge_force) and constant-torque rolling resistance with an
+// elastic regularisation. A small value type: built once from physical
 // inputs, pure force function, no MPI, no containers. Seed paper Section 3; deviations from its
 // printed formulas are listed in cases/README.md ("Physics: what the paper prints and what we use").
 //
@@ -37,6 +38,7 @@ struct PairInput {  // physical inputs per interaction pair (particle-particle o
   double friction = 0.5;          // Coulomb (static = sliding) friction coefficient mu_s
   double rolling_friction = 0.0;  // mu_r: rolling torque cap = mu_r R_eq |F_limit|
   double cohesion_energy = 0.0;   // W (J/m^2): constant pull-off 1.5 pi R_min W while in contact
+  double bridge_range = 0.0;      // liquid-bridge rupture gap / R_eq; 0 = no attraction beyond contact
   double rolling_damping_ratio = 1.0;  // of the rolling spring-dashpot regularisation (critical = 1)
   bool tangential_damping = true;      // tangential dashpot of the same form as the normal one
 };
@@ -55,6 +57,7 @@ struct PairLaw {
   double friction = 0;
   double rolling_friction = 0;
   double pulloff_per_radius = 0;  // 1.5 pi W; times R_min gives the pull-off force (N)
+  double bridge_range = 0;        // rupture gap s_r = this * R_eq; 0 = JKR only (see bridge_force)
   double rolling_damping_ratio = 1.0;
   double damping_normal_scaled = 0;      // damping_normal * sqrt(4/3 e_eq)
   double damping_tangential_scaled = 0;  // damping_tangential * sqrt(8 g_eq)
@@ -64,6 +67,7 @@ struct PairLaw {
   static PairLaw make(const Material& a, const Material& b, const PairInput& in, const ModelOptions& opt);
   bool cohesive() const { return pulloff_per_radius > 0; }
   bool rolling() const { return rolling_friction > 0; }
+  bool bridging() const { return bridge_range > 0 && pulloff_per_radius > 0; }
 };
 
 // Geometry and kinematics of one contact, the same record for particle-particle and particle-wall.
@@ -124,12 +128,27 @@ inline double limit_normal_force(LimitForce rule, double hertz, double visco, do
   return hertz;
 }
 
+// Liquid-bridge attraction (magnitude, N) at a gap s > 0 (s = -overlap): F_0 (1 - s / s_r) for s < s_r, else 0,
+// with F_0 = 1.5 pi R_min W, the pull-off the law applies in contact. The law has no JKR hysteresis (the
+// pull-off is constant down to delta = 0+, where the Hertz and dashpot forces vanish), so the physically
+// consistent join is at delta = 0: the net normal force is -F_0 on both sides. Linear decay rather than
+// Willett's F_0 / (1 + 1.05 s* + 2.5 s*^2): with the rupture gap as the only bridge parameter (no liquid
+// volume to scale s*) the linear ramp is the one-parameter law continuous at both ends (Willett's, cut at
+// rupture, jumps there), and its energy F_0 s_r / 2 is a closed form the diagnosis can reason with.
+inline double bridge_force(double pulloff, double gap, double rupture_gap) {
+  if (!(gap < rupture_gap) || rupture_gap <= 0.0) return 0.0;
+  return gap <= 0.0 ? pulloff : pulloff * (1.0 - gap / rupture_gap);
+}
+
 // The force function. history is updated in place (incremental spring, rotated into the current
-// tangent plane, rescaled on Coulomb slip). Contacts with overlap <= 0 reset history and give 0.
+// tangent plane, rescaled on Coulomb slip). Contacts with overlap <= 0 reset history and give 0, except
+// a bridging law's pure normal attraction -bridge_force n within the rupture gap (no friction, no torque).
 inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactHistory& history, double dt) {
   ContactForce out;
   if (g.overlap <= 0.0) {
     history = ContactHistory{};
+    if (law.bridge_range > 0.0)
+      out.force_i = -bridge_force(law.pulloff_per_radius * g.r_min, -g.overlap, law.bridge_range * g.r_eq) * g.normal;
     return out;
   }
   const Vec3& n = g.normal;

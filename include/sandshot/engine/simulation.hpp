@@ -1,7 +1,9 @@
 #pragma once
 // The main loop. One step (velocity Verlet, second order in translation and rotation):
 //   half kick + drift -> [rebuild when due: export history, migrate, sort, ghosts, lists]
-//   -> ghost update -> forces (pairs, walls, gravity) -> half kick -> hooks (sources, probes)
+//   -> ghost update -> forces (gravity, body forces such as air drag, pairs, walls) -> half kick
+//   -> hooks (sources, probes)
+// Body forces see the drifted positions and the half-kicked velocities v(n+1/2), as the dashpots do.
 // Between steps v, omega are full-step values and force, torque those of the current positions,
 // so a checkpoint of the particle fields and contact histories continues exactly.
 #include <sandshot/contact/hertz_mindlin.hpp>
@@ -75,6 +77,14 @@ class Simulation {
   using Hook = std::function<void(Simulation&)>;
   void add_hook(Hook hook) { hooks_.push_back(std::move(hook)); }
 
+  // Body forces (effects): called in the force phase right after gravity, on the local particles
+  // (p.force[i] for i < n_local), with the time of the new positions; they must add to p.force, not
+  // overwrite it. Effects the case configures (effects.air_drag) are installed by the constructor.
+  // One added later is also added to the current forces at once, so the next step's first half kick
+  // includes it (add it before the first step; on a restart, the saved forces hold only the case's).
+  using BodyForce = std::function<void(ParticleStore& p, std::size_t n_local, double time)>;
+  void add_body_force(BodyForce force);
+
   // Add particles (all ranks call it with the same list; each keeps those in its blocks), at the
   // next rebuild, which this forces. Ids continue from the largest id so far. Returns the count.
   std::size_t add_particles(const std::vector<ParticleSeed>& seeds);
@@ -100,6 +110,7 @@ class Simulation {
   const PhaseTimes& phase_times() const { return times_; }
   const contact::PairLaw& law(int a, int b) const { return laws_[static_cast<std::size_t>(a * nmat_ + b)]; }
   double skin() const { return skin_; }
+  double interaction_range() const { return range_; }  // reach beyond contact (liquid bridges), m
   long rebuilds() const { return rebuilds_; }
   long rebalances() const { return rebalances_; }
   double last_imbalance() const { return last_imbalance_; }  // max/mean rank work at the last balance check
@@ -158,6 +169,8 @@ class Simulation {
   GlobalId next_id_ = 0;
   std::size_t lost_total_ = 0, removed_total_ = 0;
   std::vector<Hook> hooks_;
+  std::vector<BodyForce> body_forces_;
+  bool bridging_ = false;  // some law attracts beyond contact
   std::vector<ParticleSeed> pending_add_;  // inserted at the next rebuild
   std::vector<char> pending_remove_;              // per local particle, applied at the next rebuild
   double r_max_ = 0;                              // largest radius the neighbour cutoff allows

@@ -139,6 +139,38 @@ struct StopConfig {
   AtRestConfig at_rest;
 };
 
+// `effects.air_drag` (cases/README.md, "Effects"): one-way drag of a prescribed gas field on the particles.
+struct GasFieldConfig {
+  std::string kind = "uniform";            // "uniform" or "jet"
+  Vec3 velocity = Vec3::Zero();            // uniform: m/s
+  // jet: planar jet from a slot (in the x-y plane; in 3-D the slot is infinitely long in z)
+  Vec3 slot_center = Vec3::Zero();         // m, centre of the slot
+  double slot_width = 0;                   // m
+  Vec3 direction = Vec3(0, -1, 0);         // unit, jet axis (normalised on reading)
+  double speed = 0;                        // m/s at the slot
+  double spread = 0;                       // degrees, half-angle of the jet's width growth
+  std::string profile = "top_hat";         // "top_hat" or "gaussian"
+  double length = std::numeric_limits<double>::infinity();  // m, slot to floor along the axis
+  double vent_band = 0;                    // m, the axial velocity falls linearly to 0 over this band above the floor
+  // both: time modulation
+  double start = 0;                        // s, gas on from here
+  double ramp = 0;                         // s, linear rise to full speed
+  double end = std::numeric_limits<double>::infinity();  // s, gas off from here
+};
+
+struct AirDragConfig {
+  bool enabled = false;                    // true when `effects.air_drag` is given (and not enabled: false)
+  double gas_density = 1.2;                // kg/m^3
+  double gas_viscosity = 1.8e-5;           // Pa s
+  std::string law = "di_felice";
+  double porosity = 1.0;                   // voidage eps in the law (a constant: one-way coupling)
+  GasFieldConfig field;
+};
+
+struct EffectsConfig {
+  AirDragConfig air_drag;
+};
+
 struct CaseConfig {
   std::string file;                        // where it came from (for messages)
   std::string text;                        // the resolved case as YAML text (for checkpoints and `check`)
@@ -155,6 +187,7 @@ struct CaseConfig {
   std::vector<SourceConfig> sources;        // `sources:` (cases)
   ProbesConfig probes;                     // `probes:` (cases)
   StopConfig stop;                         // `stop:` (cases)
+  EffectsConfig effects;                   // `effects:` (air drag)
   BalanceConfig balance;
   OutputConfig output;
   bool deterministic = false;              // sum forces in global-id order: bitwise identical for any rank count

@@ -1,0 +1,65 @@
+#include <sandshot/effects/air_drag.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace sandshot::effects {
+
+double di_felice_cd(double re) {
+  const double a = 0.63 + 4.8 / std::sqrt(re);
+  return a * a;
+}
+
+double di_felice_chi(double re) {
+  if (!(re > 0.0)) return 3.7;
+  const double l = 1.5 - std::log10(re);
+  return 3.7 - 0.65 * std::exp(-0.5 * l * l);
+}
+
+Vec3 di_felice_force(const Vec3& w, double radius, double eps, double rho_g, double mu) {
+  const double speed = w.norm();
+  if (speed == 0.0) return Vec3::Zero();
+  const double re = rho_g * 2.0 * radius * speed * eps / mu;
+  // 0.5 C_d rho pi R^2 |w| = 0.5 rho pi R^2 (0.63 sqrt|w| + 4.8 sqrt(|w| / Re))^2, |w| / Re = mu / (2 rho R eps).
+  const double root = 0.63 * std::sqrt(speed) + 4.8 * std::sqrt(mu / (2.0 * rho_g * radius * eps));
+  const double coeff = 0.5 * rho_g * M_PI * radius * radius * root * root;
+  const double voidage = eps == 1.0 ? 1.0 : std::pow(eps, 2.0 - di_felice_chi(re));
+  return (coeff * voidage) * w;
+}
+
+Vec3 gas_velocity(const io::GasFieldConfig& f, const Vec3& x, double time) {
+  if (time < f.start || time >= f.end) return Vec3::Zero();
+  const double on = f.ramp > 0.0 ? std::min(1.0, (time - f.start) / f.ramp) : 1.0;
+  if (f.kind == "uniform") return on * f.velocity;
+  // Planar jet: axial coordinate xi from the slot along the axis d, cross coordinate eta along t = z x d.
+  const Vec3& d = f.direction;
+  const Vec3 t(-d.y(), d.x(), 0.0);
+  const Vec3 r = x - f.slot_center;
+  const double xi = r.dot(d), eta = r.dot(t);
+  if (xi < 0.0 || xi > f.length) return Vec3::Zero();
+  const double width = f.slot_width + 2.0 * xi * std::tan(f.spread * M_PI / 180.0);
+  const double centre = f.speed * f.slot_width / width;  // mass flux per unit depth speed x slot_width at every xi
+  double cross = 0.0;
+  if (f.profile == "top_hat")
+    cross = std::abs(eta) <= 0.5 * width ? 1.0 : 0.0;
+  else  // gaussian exp(-pi eta^2 / width^2): integrates to width, the same flux as the top hat
+    cross = std::exp(-M_PI * eta * eta / (width * width));
+  double vent = 1.0;
+  if (f.vent_band > 0.0) vent = std::clamp((f.length - xi) / f.vent_band, 0.0, 1.0);
+  return (on * centre * cross * vent) * d;
+}
+
+AirDrag::AirDrag(io::AirDragConfig config, int dimension)
+    : cfg_(std::move(config)), dimension_(dimension), factor_(dimension == 2 ? 1.5 : 1.0) {}
+
+Vec3 AirDrag::force(const Vec3& x, const Vec3& v, double radius, double time) const {
+  Vec3 w = gas_velocity(cfg_.field, x, time) - v;
+  if (dimension_ == 2) w.z() = 0.0;
+  return factor_ * di_felice_force(w, radius, cfg_.porosity, cfg_.gas_density, cfg_.gas_viscosity);
+}
+
+void AirDrag::operator()(ParticleStore& p, std::size_t n_local, double time) const {
+  for (std::size_t i = 0; i < n_local; ++i) p.force[i] += force(p.x[i], p.v[i], p.radius[i], time);
+}
+
+}  // namespace sandshot::effects
