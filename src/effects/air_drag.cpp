@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace sandshot::effects {
 
@@ -27,33 +28,36 @@ Vec3 di_felice_force(const Vec3& w, double radius, double eps, double rho_g, dou
   return (coeff * voidage) * w;
 }
 
-Vec3 gas_velocity(const io::GasFieldConfig& f, const Vec3& x, double time) {
+GasField::GasField(const io::GasFieldConfig& config)
+    : cfg_(config), jet_(config.kind == "jet"), gaussian_(config.profile == "gaussian"),
+      across_(-config.direction.y(), config.direction.x(), 0.0), tan_spread_(std::tan(config.spread * M_PI / 180.0)) {}
+
+Vec3 GasField::velocity(const Vec3& x, double time) const {
+  const auto& f = cfg_;
   if (time < f.start || time >= f.end) return Vec3::Zero();
   const double on = f.ramp > 0.0 ? std::min(1.0, (time - f.start) / f.ramp) : 1.0;
-  if (f.kind == "uniform") return on * f.velocity;
+  if (!jet_) return on * f.velocity;
   // Planar jet: axial coordinate xi from the slot along the axis d, cross coordinate eta along t = z x d.
-  const Vec3& d = f.direction;
-  const Vec3 t(-d.y(), d.x(), 0.0);
   const Vec3 r = x - f.slot_center;
-  const double xi = r.dot(d), eta = r.dot(t);
+  const double xi = r.dot(f.direction), eta = r.dot(across_);
   if (xi < 0.0 || xi > f.length) return Vec3::Zero();
-  const double width = f.slot_width + 2.0 * xi * std::tan(f.spread * M_PI / 180.0);
-  const double centre = f.speed * f.slot_width / width;  // mass flux per unit depth speed x slot_width at every xi
+  const double width = f.slot_width + 2.0 * xi * tan_spread_;
+  const double centre = f.speed * f.slot_width / width;  // flux per unit depth speed x slot_width at every xi
   double cross = 0.0;
-  if (f.profile == "top_hat")
+  if (!gaussian_)
     cross = std::abs(eta) <= 0.5 * width ? 1.0 : 0.0;
-  else  // gaussian exp(-pi eta^2 / width^2): integrates to width, the same flux as the top hat
+  else  // exp(-pi eta^2 / width^2): integrates to width, the same flux as the top hat
     cross = std::exp(-M_PI * eta * eta / (width * width));
   double vent = 1.0;
   if (f.vent_band > 0.0) vent = std::clamp((f.length - xi) / f.vent_band, 0.0, 1.0);
-  return (on * centre * cross * vent) * d;
+  return (on * centre * cross * vent) * f.direction;
 }
 
 AirDrag::AirDrag(io::AirDragConfig config, int dimension)
-    : cfg_(std::move(config)), dimension_(dimension), factor_(dimension == 2 ? 1.5 : 1.0) {}
+    : cfg_(std::move(config)), field_(cfg_.field), dimension_(dimension), factor_(dimension == 2 ? 1.5 : 1.0) {}
 
 Vec3 AirDrag::force(const Vec3& x, const Vec3& v, double radius, double time) const {
-  Vec3 w = gas_velocity(cfg_.field, x, time) - v;
+  Vec3 w = field_.velocity(x, time) - v;
   if (dimension_ == 2) w.z() = 0.0;
   return factor_ * di_felice_force(w, radius, cfg_.porosity, cfg_.gas_density, cfg_.gas_viscosity);
 }

@@ -22,8 +22,19 @@ double di_felice_chi(double re);  // 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2); 3.
 // Drag on one sphere (N); finite at w -> 0 (the Stokes-like limit is taken without dividing by Re).
 Vec3 di_felice_force(const Vec3& w, double radius, double eps, double rho_g, double mu);
 
-// The prescribed gas velocity u(x, t) (m/s).
-Vec3 gas_velocity(const io::GasFieldConfig& field, const Vec3& x, double time);
+// The prescribed gas velocity u(x, t) (m/s), with the config's choices resolved once.
+class GasField {
+ public:
+  explicit GasField(const io::GasFieldConfig& config);
+  Vec3 velocity(const Vec3& x, double time) const;
+
+ private:
+  io::GasFieldConfig cfg_;
+  bool jet_ = false, gaussian_ = false;
+  Vec3 across_ = Vec3::Zero();  // t = z x d
+  double tan_spread_ = 0;
+};
+inline Vec3 gas_velocity(const io::GasFieldConfig& field, const Vec3& x, double time) { return GasField(field).velocity(x, time); }
 
 // The body force the engine calls in its force phase (adds to force[i] of the local particles).
 class AirDrag {
@@ -35,6 +46,7 @@ class AirDrag {
 
  private:
   io::AirDragConfig cfg_;
+  GasField field_;
   int dimension_ = 3;
   double factor_ = 1.0;  // 1.5 in 2-D (disc mass / sphere mass)
 };
