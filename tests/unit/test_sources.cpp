@@ -584,3 +584,59 @@ TEST(SlotSource, ContinuesExactlyFromSavedState) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace sandshot;
+
+// The line source too: a state saved in a step whose round added particles (they join at the next
+// rebuild) restores them from "source.<name>.pending", so the restart matches the uninterrupted run.
+TEST(LineSource, ContinuesExactlyFromARoundStep) {
+  const char* y = R"(
+dimension: 2
+domain: {lo: [0, 0], hi: [0.1, 0.1]}
+time: {end: 0.2, dt: auto, collision_steps: 10}
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 1720}
+interactions:
+  - {materials: [sand, sand], restitution: 0.3, friction: 0.5}
+walls:
+  - {type: box, name: container, lo: [0, 0], hi: [0.1, 0.1], material: sand}
+sources:
+  - {type: line, name: fill, material: sand, radius: 0.002, from: [0.01, 0.09], to: [0.09, 0.09], points: 30,
+     rate: 2000, velocity: [0, -1], count: 150, seed: 5}
+neighbor: {max_radius: 0.002}
+deterministic: true
+)";
+  const auto cfg = io::parse_case(y, "line.yaml");
+  engine::Simulation a(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks ha(cfg);
+  ha.attach(a);
+  // Rounds rarely fall on a rebuild step: ask for a rebuild every step until one does (deterministic
+  // mode sums forces in id order, so the rebuild schedule does not change the run).
+  for (long k = 0; a.time() < 0.01 || !a.rebuilt_this_step() || a.extra_state().count("source.fill.pending") == 0;
+       ++k) {
+    ASSERT_LT(k, 20000) << "no round on a rebuild step";
+    if (a.time() >= 0.01) a.request_rebuild();
+    a.step();
+  }
+  const std::size_t at_save = ha.injected();
+  ASSERT_LT(at_save, 150u);
+  engine::Simulation b(cfg, MPI_COMM_WORLD, a.export_state());
+  cases::StandardCaseHooks hb(cfg);
+  hb.attach(b);
+  for (int k = 0; k < 1500; ++k) {
+    a.step();
+    b.step();
+  }
+  EXPECT_GT(ha.injected(), at_save);
+  EXPECT_EQ(ha.injected(), hb.injected());
+  const auto pa = a.gather(), pb = b.gather();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (std::size_t i = 0; i < pa.size(); ++i) {
+    ASSERT_EQ(pa[i].id, pb[i].id);
+    EXPECT_EQ(pa[i].x, pb[i].x) << "id " << pa[i].id;
+  }
+}
+
+}  // namespace
