@@ -3,11 +3,11 @@
 # the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 1 of the paper's chamber: W = 0.48 m, H = 0.5 m, slot 0.04 m at x = 0.22..0.26; ribs 0.06 m deep, 0.02 m thick, bottoms at 0.1, 0.2, 0.3 m.
-# Inlet (2.0bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.74 s, phi_in = 0.9069, phi_bed = 0.82, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 7.221 m/s.
+# Inlet (2.0bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.74 s, phi_in = 0.7000, phi_bed = 0.7, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 7.986 m/s.
 # Expensive: ~60k discs and ~2M steps (cost table in cases/README.md); run it as a jobscript.
 dimension: 2
 domain: {lo: [-0.01, -0.01], hi: [0.49, 0.54]}
-time: {end: 0.89, dt: auto, max_impact_speed: 11.4, collision_steps: 20}
+time: {end: 0.89, dt: auto, max_impact_speed: 12.1, collision_steps: 20}
 gravity: [0, -9.82]
 seed: 7
 materials:
@@ -30,11 +30,11 @@ sources:
     name: shot
     material: sand
     radius: 0.001
-    from: [0.22105, 0.515]
-    to: [0.25895, 0.515]
+    from: [0.22, 0.4989]
+    to: [0.26, 0.4989]
     direction: [0, -1]
-    speed: {times: [0, 0.15025, 0.29675, 0.44325], values: [7.2212, 7.2212, 7.2212, 7.2212]}
-    packing_fraction: 0.9069
+    speed: {times: [0, 0.15025, 0.29675, 0.44325], values: [7.9865, 7.9865, 7.9865, 7.9865]}
+    packing_fraction: 0.7000
     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}
     end: 0.89
     seed: 7
@@ -51,7 +51,7 @@ probes:
     chamber: {lo: [0, 0], hi: [0.48, 0.5]}
   filling:
     sample_every: 0.005
-    packing_reference: 0.82
+    packing_reference: 0.7
     robust_fraction: 0.10
     events:
       t1: {region: cavity1}

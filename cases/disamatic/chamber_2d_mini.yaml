@@ -3,12 +3,12 @@
 # the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 0.25 of the paper's chamber: W = 0.12 m, H = 0.125 m, slot 0.02 m at x = 0.05..0.07; ribs 0.015 m deep, 0.005 m thick, bottoms at 0.025, 0.05, 0.075 m.
-# Inlet (3.0 m/s inlet): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.2227 s, phi_in = 0.9069, phi_bed = 0.82, areas A1..A4 = 0.003, 0.002925, 0.002925, 0.005925 m^2 -> v = 3 m/s.
-# A study variant, not a paper preset: quarter scale, R = 2 mm, inlet 3.0 m/s (t8 by mass balance 0.223 s),
+# Inlet (3.0 m/s inlet): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.2462 s, phi_in = 0.7000, phi_bed = 0.7, areas A1..A4 = 0.003, 0.002925, 0.002925, 0.005925 m^2 -> v = 3 m/s.
+# A study variant, not a paper preset: quarter scale, R = 2 mm, inlet 3.0 m/s (t8 by mass balance 0.246 s),
 # E = 7.23e+08 Pa for a 5 % overlap at 5.57 m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling).
 dimension: 2
 domain: {lo: [-0.0025, -0.0025], hi: [0.1225, 0.1435]}
-time: {end: 0.3427, dt: auto, max_impact_speed: 5.57, collision_steps: 20}
+time: {end: 0.3662, dt: auto, max_impact_speed: 5.57, collision_steps: 20}
 gravity: [0, -9.82]
 seed: 3
 materials:
@@ -31,13 +31,13 @@ sources:
     name: shot
     material: sand
     radius: 0.002
-    from: [0.0521, 0.133]
-    to: [0.0679, 0.133]
+    from: [0.05, 0.1228]
+    to: [0.07, 0.1228]
     direction: [0, -1]
-    speed: {times: [0, 0.045209, 0.089288, 0.13337], values: [3, 3, 3, 3]}
-    packing_fraction: 0.9069
+    speed: {times: [0, 0.05, 0.09875, 0.1475], values: [3, 3, 3, 3]}
+    packing_fraction: 0.7000
     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}
-    end: 0.3427
+    end: 0.3662
     seed: 3
 probes:
   regions:
@@ -52,7 +52,7 @@ probes:
     chamber: {lo: [0, 0], hi: [0.12, 0.125]}
   filling:
     sample_every: 0.005
-    packing_reference: 0.82
+    packing_reference: 0.7
     robust_fraction: 0.10
     events:
       t1: {region: cavity1}

@@ -21,9 +21,14 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(os.path.dirname(HERE), "disamatic")
 
-PHI_IN = math.pi / (2 * math.sqrt(3))   # hexagonal packing of the incoming stream (the paper, Section 5.3)
-PHI_BED = 0.82                          # CHOICE: solid fraction of the deposited 2-D bed (random disc packing ~0.82;
-                                        # measured in our runs, cases/README.md)
+PHI_BED = 0.70                          # MEASURED: solid fraction of the deposited cohesive 2-D bed (the mini shot
+                                        # packs at 0.68-0.70, far looser than random discs' 0.82: cohesion and
+                                        # rolling resistance keep voids open; cases/README.md "DISAMATIC chamber")
+# DEVIATION: the paper computes the particle rate with the hexagonal packing 0.9069 but its velocities
+# v_i = A_i / (dt_i W_s) fill the area at the slot's volume rate, i.e. a stream as dense as the bed. We
+# take the stream at the bed's packing, so v = A / (W_s t8) is the paper's own formula; a hexagonal
+# stream also cannot be injected with the paper's noise (the slot source then delivers ~78 %).
+PHI_IN = PHI_BED
 G = 9.82
 T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}  # Section 5.1, measured
 
@@ -149,11 +154,14 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append("  - {materials: [sand, steel], restitution: 0.01, friction: 0.35}\n")
     lines.append("walls:\n")
     lines.append(walls_2d(g))
-    y_in = g["H"] + 0.5 * g["neck"]
+    # CHOICE: the rows enter at the roof, just inside the chamber: with the paper's +-1 m/s horizontal noise,
+    # rows started up in the neck hit its walls and block the next rows (the inlet then falls ~30 % short).
+    y_in = g["H"] - 1.1 * R
     lines.append("sources:\n")
     lines.append("  - type: slot\n    name: shot\n    material: sand\n")
     lines.append(f"    radius: {R:.4g}\n")
-    lines.append(f"    from: [{g['x0'] + R * 1.05:.5g}, {y_in:.5g}]\n    to: [{g['x1'] - R * 1.05:.5g}, {y_in:.5g}]\n")
+    # The slot's edges: the source computes the rate from |to - from| = W_s and keeps its rows R inside.
+    lines.append(f"    from: [{g['x0']:.5g}, {y_in:.5g}]\n    to: [{g['x1']:.5g}, {y_in:.5g}]\n")
     lines.append("    direction: [0, -1]\n")
     lines.append(f"    speed: {{times: {vec(times)}, values: {vec(values)}}}\n")
     lines.append(f"    packing_fraction: {PHI_IN:.4f}\n")
@@ -218,6 +226,30 @@ def main():
                      f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling)."],
                     v_max=v_max, thermo_every=20000, seed=3, slot_width=slot)
     written.append(("chamber_2d_mini.yaml", txt))
+    # The half-scale 2.0 bar shot (the README's default case): 0.24 x 0.25 m, 20 mm slot, R = 2 mm, the
+    # 2.0 bar inlet speed; at the same speed a chamber scaled by s fills in s times the time (area s^2,
+    # slot s), so t8 = 0.37 s. ~3,300 discs when full.
+    R, scale, slot = 0.002, 0.5, 0.02
+    g = geometry(scale, slot, R)
+    v2 = knots(geometry(1.0), T8["2.0bar"])[1][0]
+    A = sum(areas(g))
+    t8_half = PHI_BED * A / (PHI_IN * g["Ws"] * v2)
+    v_max = v2 + math.sqrt(2 * G * g["H"]) + 1.0
+    E = fast_youngs_modulus(R, 1720.0, v_max)
+    half_comment = [f"Half scale, R = 2 mm, the 2.0 bar inlet speed {v2:.3g} m/s: t8 by mass balance {t8_half:.3f} s (the full",
+                    f"chamber's 0.74 s x 0.5); E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s; W_pp = 0.5 (R / 1 mm)^2."]
+    txt = case_text("chamber_2d_half_2.0bar", "Half-scale DISAMATIC sand shot, 2-D, 2.0 bar inlet speed, FAST preset", scale, R,
+                    float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale", t8_half + 0.1,
+                    half_comment, v_max=v_max, thermo_every=20000, seed=5, slot_width=slot)
+    written.append(("chamber_2d_half_2.0bar.yaml", txt))
+    steps_per_snapshot = 13000  # ~0.01 s at this case's dt
+    default = case_text("default", "The README's default case: a small fast 2-D DISAMATIC shot (half-scale chamber, 2.0 bar inlet speed)",
+                        scale, R, float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale",
+                        t8_half + 0.1, half_comment + ["Same as cases/disamatic/chamber_2d_half_2.0bar.yaml, with snapshots for the flow pictures."],
+                        v_max=v_max, thermo_every=20000, seed=5, slot_width=slot, snapshot_every=steps_per_snapshot)
+    with open(os.path.join(os.path.dirname(OUT), "default.yaml"), "w") as f:
+        f.write(default)
+    print("wrote cases/default.yaml")
     os.makedirs(OUT, exist_ok=True)
     for fname, txt in written:
         with open(os.path.join(OUT, fname), "w") as f:
