@@ -226,23 +226,24 @@ def main():
                      f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling)."],
                     v_max=v_max, thermo_every=20000, seed=3, slot_width=slot)
     written.append(("chamber_2d_mini.yaml", txt))
-    # The half-scale 2.0 bar shot (the README's default case): 0.24 x 0.25 m, 20 mm slot, R = 2 mm, the
-    # 2.0 bar inlet speed; at the same speed a chamber scaled by s fills in s times the time (area s^2,
-    # slot s), so t8 = 0.37 s. ~3,300 discs when full.
-    R, scale, slot = 0.002, 0.5, 0.02
+    # The half-scale 2.0 bar shot (the README's default case): 0.24 x 0.25 m, R = 3 mm and a 30 mm slot
+    # (5 grains wide; the geometric half would be 20 mm, too narrow for the coarse grains), the 2.0 bar
+    # inlet speed; t8 by mass balance 0.25 s. ~1,300 discs when full, a few minutes on 2 cores (R = 2 mm
+    # with a 20 mm slot took over 10 minutes).
+    R, scale, slot = 0.003, 0.5, 0.03
     g = geometry(scale, slot, R)
     v2 = knots(geometry(1.0), T8["2.0bar"])[1][0]
     A = sum(areas(g))
     t8_half = PHI_BED * A / (PHI_IN * g["Ws"] * v2)
     v_max = v2 + math.sqrt(2 * G * g["H"]) + 1.0
     E = fast_youngs_modulus(R, 1720.0, v_max)
-    half_comment = [f"Half scale, R = 2 mm, the 2.0 bar inlet speed {v2:.3g} m/s: t8 by mass balance {t8_half:.3f} s (the full",
-                    f"chamber's 0.74 s x 0.5); E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s; W_pp = 0.5 (R / 1 mm)^2."]
+    half_comment = [f"Half scale with a 30 mm slot, R = 3 mm, the 2.0 bar inlet speed {v2:.3g} m/s: t8 by mass balance {t8_half:.3f} s;",
+                    f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s; W_pp = 0.5 (R / 1 mm)^2."]
     txt = case_text("chamber_2d_half_2.0bar", "Half-scale DISAMATIC sand shot, 2-D, 2.0 bar inlet speed, FAST preset", scale, R,
                     float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale", t8_half + 0.1,
                     half_comment, v_max=v_max, thermo_every=20000, seed=5, slot_width=slot)
     written.append(("chamber_2d_half_2.0bar.yaml", txt))
-    steps_per_snapshot = 13000  # ~0.01 s at this case's dt
+    steps_per_snapshot = 10000  # ~0.01 s at this case's dt
     default = case_text("default", "The README's default case: a small fast 2-D DISAMATIC shot (half-scale chamber, 2.0 bar inlet speed)",
                         scale, R, float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale",
                         t8_half + 0.1, half_comment + ["Same as cases/disamatic/chamber_2d_half_2.0bar.yaml, with snapshots for the flow pictures."],

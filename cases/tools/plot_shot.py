@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Pictures of one DISAMATIC shot (a finished `sandshot run` of a chamber case):
 
-    plot_shot.py OUT --case CASE.yaml [--pressure 2.0bar]
+    plot_shot.py OUT --case CASE.yaml [--pressure 2.0bar | --t8 0.25 --t8-label "inlet design"]
 
   OUT/filling.png  the filling times t1..t8 (first particle, and the robust fill-fraction variant) beside
                    the measured t8 of the pressure, and the fill fraction of each cavity against time
@@ -37,7 +37,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("out")
     ap.add_argument("--case", required=True)
-    ap.add_argument("--pressure", default=None, help="2.0bar, 2.5bar or 3.0bar: draw its measured t8")
+    ap.add_argument("--pressure", default=None, help="2.0bar, 2.5bar or 3.0bar: draw its measured t8 (full-size chamber)")
+    ap.add_argument("--t8", type=float, default=None, help="a reference t8 to draw instead (e.g. the inlet's design t8)")
+    ap.add_argument("--t8-label", default="reference t8")
     a = ap.parse_args()
     with open(os.path.join(a.out, "observables.json")) as f:
         obs = json.load(f)
@@ -49,6 +51,8 @@ def main():
     ax.plot(ks, robust, "s--", mfc="none", label="simulated: robust (fill fraction)")
     if a.pressure in MEASURED_T8:
         ax.plot([8], [MEASURED_T8[a.pressure]], "k*", ms=12, label=f"measured t8 ({a.pressure})")
+    if a.t8 is not None:
+        ax.plot([8], [a.t8], "k*", ms=12, label=a.t8_label)
     ax.set_xticks(ks, [f"t{k}" for k in ks])
     ax.set_ylabel("time (s)")
     ax.set_title("filling times")

@@ -14,7 +14,8 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
 --nodes, --ranks-per-node, --partition go through). Studies (cases/README.md "Studies"):
 
     pile2d         Table 2's 2-D grid: mu_r in {0.1, 0.2, 0.3, 0.4} x W in {0, 0.5, 0.7} J/m^2 (fast preset)
-    pile2d_small   the same grid on the small pile (R = 2.5 mm, W scaled by (R / 1 mm)^2): minutes, not hours
+    pile2d_small   the same grid on the small pile (R = 2.5 mm, W as in Table 2, not scaled: with the Bond-number
+                   scaling W (R / 1 mm)^2 the sand arches over the 16-grain orifice and never leaves the hopper)
     pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
     chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
 """
@@ -42,11 +43,12 @@ def studies():
             pts.append((f"W{W}_mur{mr}", {"W": W, "mu_r": mr},
                         [f"interactions.0.rolling_friction={mr}", f"interactions.0.cohesion_energy={W}"]))
     s["pile2d"] = ("cases/sand_pile/sand_pile_2d_fast.yaml", pts)
+    s["pile2d_W0.5"] = ("cases/sand_pile/sand_pile_2d_fast.yaml", [p for p in pts if p[1]["W"] == 0.5])
     small = []
     for W in (0.0, 0.5, 0.7):
         for mr in (0.1, 0.2, 0.3, 0.4):
             small.append((f"W{W}_mur{mr}", {"W": W, "mu_r": mr},
-                          [f"interactions.0.rolling_friction={mr}", f"interactions.0.cohesion_energy={W * 2.5 ** 2:g}"]))
+                          [f"interactions.0.rolling_friction={mr}", f"interactions.0.cohesion_energy={W:g}"]))
     s["pile2d_small"] = ("cases/sand_pile/sand_pile_2d_small.yaml", small)
     s["pile2d_limit"] = ("cases/sand_pile/sand_pile_2d_fast.yaml",
                          [(lf, {"limit_force": lf}, [f"contact.limit_force={lf}"]) for lf in ("repulsive", "hertz", "net", "hertz_pulloff")])
@@ -125,7 +127,7 @@ def plot(name, rows, png):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
-    if name in ("pile2d", "pile2d_small"):
+    if name in ("pile2d", "pile2d_small", "pile2d_W0.5"):
         m, s = MEASURED_HP
         ax.axhspan(1000 * (m - s), 1000 * (m + s), color="0.85", label="measured 54 ± 2 mm")
         ax.axhline(1000 * m, color="k", lw=1)

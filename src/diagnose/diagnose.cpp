@@ -377,7 +377,9 @@ namespace {
 struct EffectResult {
   const EffectSpec* spec = nullptr;
   ResponseSurface surface;
+  std::vector<DesignPoint> points;
   EffectFit fit;
+  double first_theta = kNaN;  // the surrogate's value before the verification runs refined it
   bool verified = false;
   std::vector<Gap> verified_after;
   double verified_chi2_cal = kNaN, verified_chi2_held = kNaN;
@@ -551,6 +553,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     EffectResult r;
     r.spec = effects[e];
     r.surface = fit_response_surface(pts, effects[e]->lo, effects[e]->hi, comps.size());
+    r.points = pts;
     r.fit = fit_effect(r.surface, comps, cal, floor);
     say(comm, effects[e]->name + ": " + effects[e]->parameter + " = " + num(r.fit.theta) + " +- " + num(r.fit.sigma) +
                   " " + effects[e]->unit + "; held-out chi2 " + num(chi2_held_before) + " -> " + num(r.fit.chi2_held) + " (surrogate)");
@@ -600,7 +603,20 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   for (std::size_t v = 0; v < n_verify && gap_significant; ++v) {
     auto& r = er[order[v]];
     r.verified = true;
+    const std::size_t first_run = vat;
     r.verified_after = verified_gaps(std::max(2, o.repeats));
+    // The re-runs are one more design point where it matters most: refit the surface with them, so the
+    // reported value and sigma use every run (the verdict's numbers stay those of the re-runs).
+    DesignPoint at_fit;
+    at_fit.theta = r.fit.theta;
+    for (std::size_t k = first_run; k < vat; ++k) at_fit.runs.push_back(logical(vres, k));
+    r.points.push_back(at_fit);
+    r.first_theta = r.fit.theta;
+    r.surface = fit_response_surface(r.points, r.spec->lo, r.spec->hi, comps.size());
+    const EffectFit refined = fit_effect(r.surface, comps, cal, floor);
+    r.fit.theta = refined.theta;
+    r.fit.sigma = refined.sigma;
+    r.fit.at_prior_edge = refined.at_prior_edge;
     r.verified_chi2_cal = chi2_of(r.verified_after, cal, &r.verified_dof_cal);
     r.verified_chi2_held = chi2_of(r.verified_after, held, &r.verified_dof_held);
   }
@@ -678,7 +694,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
         << ", \"unit\": " << jstr(r.spec->unit) << ", \"prior\": [" << num(r.spec->lo) << ", " << num(r.spec->hi)
         << "], \"off\": " << num(r.spec->off) << ", \"design\": [";
       for (std::size_t p = 0; p < thetas[e].size(); ++p) j << (p ? ", " : "") << num(thetas[e][p]);
-      j << "], \"fitted\": " << num(r.fit.theta) << ", \"sigma\": " << num(r.fit.sigma) << ", \"at_prior_edge\": "
+      j << "], \"fitted_first\": " << num(r.first_theta) << ", \"fitted\": " << num(r.fit.theta) << ", \"sigma\": " << num(r.fit.sigma) << ", \"at_prior_edge\": "
         << (r.fit.at_prior_edge ? "true" : "false") << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
         << ", \"chi2_held\": " << num(r.fit.chi2_held) << "}, \"verified\": " << (r.verified ? "true" : "false");
       const double ch = r.verified ? r.verified_chi2_held : r.fit.chi2_held;
