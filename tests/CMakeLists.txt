@@ -155,3 +155,10 @@ add_test(NAME jobscripts_restart_chain
                  ${CMAKE_CURRENT_BINARY_DIR}/jobscripts_restart_chain)
 set_tests_properties(jobscripts_restart_chain PROPERTIES LABELS checkpoint TIMEOUT 120
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# The small DISAMATIC chamber (cases/disamatic/chamber_2d_mini.yaml) on 2 ranks: geometry, particle
+# accounting, the order of t1..t8, and the filling times against the stored ensemble reference.
+add_test(NAME cases_chamber_mini
+         COMMAND bash -c "rm -rf chamber_mini && mpirun -np 2 --oversubscribe $<TARGET_FILE:sandshot> run ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml --out chamber_mini --quiet && /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cases/check_chamber.py ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml chamber_mini ${PROJECT_SOURCE_DIR}/cases/data/reference_chamber_2d_mini.yaml"
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(cases_chamber_mini PROPERTIES LABELS cases TIMEOUT 300 ENVIRONMENT "${_ckpt_env}")

@@ -62,7 +62,7 @@ probes:
       t5: {region: cavity3}
       t6: {region: corner3}
       t7: {region: cavity4}
-      t8: {region: top_band, fill_fraction: 0.8}
+      t8: {region: chamber, fill_fraction: 0.9}
   flow_front:
     at: [t2, t4, t6]
     x_range: [0.0, 0.48]

@@ -3,12 +3,12 @@
 # the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 0.5 of the paper's chamber: W = 0.24 m, H = 0.25 m, slot 0.03 m at x = 0.105..0.135; ribs 0.03 m deep, 0.01 m thick, bottoms at 0.05, 0.1, 0.15 m.
-# Inlet (2.0 bar speed, half scale): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.2467 s, phi_in = 0.7000, phi_bed = 0.7, areas A1..A4 = 0.012, 0.0117, 0.0117, 0.0237 m^2 -> v = 7.986 m/s.
-# Half scale with a 30 mm slot, R = 3 mm, the 2.0 bar inlet speed 7.99 m/s: t8 by mass balance 0.247 s;
+# Inlet (2.0 bar speed, half scale): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.3139 s, phi_in = 0.5500, phi_bed = 0.7, areas A1..A4 = 0.012, 0.0117, 0.0117, 0.0237 m^2 -> v = 7.986 m/s.
+# Half scale with a 30 mm slot, R = 3 mm, the 2.0 bar inlet speed 7.99 m/s: t8 by mass balance 0.314 s;
 # E = 2.93e+09 Pa for a 5 % overlap at 11.2 m/s; W_pp = 0.5 (R / 1 mm)^2.
 dimension: 2
 domain: {lo: [-0.005, -0.005], hi: [0.245, 0.279]}
-time: {end: 0.3467, dt: auto, max_impact_speed: 11.2, collision_steps: 20}
+time: {end: 0.4139, dt: auto, max_impact_speed: 11.2, collision_steps: 20}
 gravity: [0, -9.82]
 seed: 5
 materials:
@@ -34,10 +34,10 @@ sources:
     from: [0.105, 0.2467]
     to: [0.135, 0.2467]
     direction: [0, -1]
-    speed: {times: [0, 0.050085, 0.098917, 0.14775], values: [7.9865, 7.9865, 7.9865, 7.9865]}
-    packing_fraction: 0.7000
+    speed: {times: [0, 0.063744, 0.12589, 0.18804], values: [7.9865, 7.9865, 7.9865, 7.9865]}
+    packing_fraction: 0.5500
     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}
-    end: 0.3467
+    end: 0.4139
     seed: 5
 probes:
   regions:
@@ -62,7 +62,7 @@ probes:
       t5: {region: cavity3}
       t6: {region: corner3}
       t7: {region: cavity4}
-      t8: {region: top_band, fill_fraction: 0.8}
+      t8: {region: chamber, fill_fraction: 0.9}
   flow_front:
     at: [t2, t4, t6]
     x_range: [0.0, 0.24]

@@ -60,10 +60,10 @@ def areas(g):
     return out
 
 
-def knots(g, t8):
+def knots(g, t8, phi_in=PHI_IN):
     A = areas(g)
     total = sum(A)
-    v = PHI_BED * total / (PHI_IN * g["Ws"] * t8)
+    v = PHI_BED * total / (phi_in * g["Ws"] * t8)
     cum = [sum(A[: k + 1]) for k in range(3)]
     times = [0.0] + [t8 * c / total for c in cum]
     return times, [v] * 4, A
@@ -121,9 +121,9 @@ def vec(v):
 
 
 def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_comment, collision_steps=20,
-              v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None):
+              v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None, phi_in=PHI_IN):
     g = geometry(scale, slot_width, R)
-    times, values, A = knots(g, t8)
+    times, values, A = knots(g, t8, phi_in)
     rho = 1720.0
     if v_max is None:
         v_max = max(values) + math.sqrt(2 * G * g["H"]) + 1.0
@@ -136,7 +136,7 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append(f"# Scale {scale:g} of the paper's chamber: W = {g['W']:.4g} m, H = {g['H']:.4g} m, slot {g['Ws']:.4g} m at "
                  f"x = {g['x0']:.4g}..{g['x1']:.4g}; ribs {g['rib_len']:.4g} m deep, {g['rib_thick']:.4g} m thick, bottoms at "
                  f"{', '.join(f'{b:.4g}' for b in g['rib_bottoms'])} m.\n")
-    lines.append(f"# Inlet ({pressure}): mass balance phi_in v W_s t8 = phi_bed A with t8 = {t8:.4g} s, phi_in = {PHI_IN:.4f}, "
+    lines.append(f"# Inlet ({pressure}): mass balance phi_in v W_s t8 = phi_bed A with t8 = {t8:.4g} s, phi_in = {phi_in:.4f}, "
                  f"phi_bed = {PHI_BED}, areas A1..A4 = {', '.join(f'{a:.5g}' for a in A)} m^2 -> v = {values[0]:.4g} m/s.\n")
     for c in extra_comment:
         lines.append(f"# {c}\n")
@@ -164,7 +164,7 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append(f"    from: [{g['x0']:.5g}, {y_in:.5g}]\n    to: [{g['x1']:.5g}, {y_in:.5g}]\n")
     lines.append("    direction: [0, -1]\n")
     lines.append(f"    speed: {{times: {vec(times)}, values: {vec(values)}}}\n")
-    lines.append(f"    packing_fraction: {PHI_IN:.4f}\n")
+    lines.append(f"    packing_fraction: {phi_in:.4f}\n")
     lines.append("    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}\n")
     lines.append(f"    end: {end:.4g}\n    seed: {seed}\n")
     lines.append("probes:\n  regions:\n")
@@ -177,7 +177,10 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
           ("t6", "corner3"), ("t7", "cavity4")]
     for e, r in ev:
         lines.append(f"      {e}: {{region: {r}}}\n")
-    lines.append("      t8: {region: top_band, fill_fraction: 0.8}\n")
+    # CHOICE: t8 = the chamber 90 % full (fill fraction of the whole chamber at the bed's packing). Without
+    # the air's compaction the last corners under the roof stay open (the shot stops when the heap under the
+    # slot reaches the roof), so a band under the roof never fills; the global fraction is robust.
+    lines.append("      t8: {region: chamber, fill_fraction: 0.9}\n")
     lines.append("  flow_front:\n    at: [t2, t4, t6]\n")
     lines.append(f"    x_range: [0.0, {g['W']:.4g}]\n    bin_width: {max(0.02 * scale, 4 * R):.4g}\n"
                  f"    cell_height: {max(0.01 * scale, 2.5 * R):.4g}\n    solid_fraction: 0.3\n    floor: 0.0\n")
@@ -214,17 +217,20 @@ def main():
         written.append((f"chamber_2d_fast_{p}.yaml", txt))
     # The quarter-scale study case (CI tests and the diagnosis study): 0.12 x 0.125 m, R = 2 mm, a slow
     # inlet (3 m/s), so one shot is ~10 s of one core.
-    R, scale, v_in, slot = 0.002, 0.25, 3.0, 0.02
+    # Slots only 5-6 grains wide hold ~4-5 grains per hexagonal row: a stream at 0.70 exceeds what rows
+    # with the +-1 m/s noise can take (the source reported ~37 % deficit), so the small cases use a
+    # 0.55 stream (CHOICE), well inside the capacity.
+    R, scale, v_in, slot, phi_small = 0.002, 0.25, 3.0, 0.024, 0.55
     g = geometry(scale, slot, R)
     A = sum(areas(g))
-    t8_mini = PHI_BED * A / (PHI_IN * g["Ws"] * v_in)
+    t8_mini = PHI_BED * A / (phi_small * g["Ws"] * v_in)
     v_max = v_in + math.sqrt(2 * G * g["H"]) + 1.0
     E = fast_youngs_modulus(R, 1720.0, v_max)
-    txt = case_text("chamber_2d_mini", "Quarter-scale DISAMATIC chamber with a 20 mm slot, 2-D (CI tests and the diagnosis study)", scale, R,
+    txt = case_text("chamber_2d_mini", "Quarter-scale DISAMATIC chamber with a 24 mm slot, 2-D (CI tests and the diagnosis study)", scale, R,
                     float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_mini, f"{v_in} m/s inlet", t8_mini + 0.12,
-                    [f"A study variant, not a paper preset: quarter scale, R = 2 mm, inlet {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
+                    [f"A study variant, not a paper preset: quarter scale, 24 mm slot, R = 2 mm, a 0.55 stream at {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
                      f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling)."],
-                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot)
+                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, phi_in=phi_small)
     written.append(("chamber_2d_mini.yaml", txt))
     # The half-scale 2.0 bar shot (the README's default case): 0.24 x 0.25 m, R = 3 mm and a 30 mm slot
     # (5 grains wide; the geometric half would be 20 mm, too narrow for the coarse grains), the 2.0 bar
@@ -234,20 +240,21 @@ def main():
     g = geometry(scale, slot, R)
     v2 = knots(geometry(1.0), T8["2.0bar"])[1][0]
     A = sum(areas(g))
-    t8_half = PHI_BED * A / (PHI_IN * g["Ws"] * v2)
+    t8_half = PHI_BED * A / (phi_small * g["Ws"] * v2)
     v_max = v2 + math.sqrt(2 * G * g["H"]) + 1.0
     E = fast_youngs_modulus(R, 1720.0, v_max)
     half_comment = [f"Half scale with a 30 mm slot, R = 3 mm, the 2.0 bar inlet speed {v2:.3g} m/s: t8 by mass balance {t8_half:.3f} s;",
                     f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s; W_pp = 0.5 (R / 1 mm)^2."]
     txt = case_text("chamber_2d_half_2.0bar", "Half-scale DISAMATIC sand shot, 2-D, 2.0 bar inlet speed, FAST preset", scale, R,
                     float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale", t8_half + 0.1,
-                    half_comment, v_max=v_max, thermo_every=20000, seed=5, slot_width=slot)
+                    half_comment, v_max=v_max, thermo_every=20000, seed=5, slot_width=slot, phi_in=phi_small)
     written.append(("chamber_2d_half_2.0bar.yaml", txt))
     steps_per_snapshot = 10000  # ~0.01 s at this case's dt
     default = case_text("default", "The README's default case: a small fast 2-D DISAMATIC shot (half-scale chamber, 2.0 bar inlet speed)",
                         scale, R, float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale",
                         t8_half + 0.1, half_comment + ["Same as cases/disamatic/chamber_2d_half_2.0bar.yaml, with snapshots for the flow pictures."],
-                        v_max=v_max, thermo_every=20000, seed=5, slot_width=slot, snapshot_every=steps_per_snapshot)
+                        v_max=v_max, thermo_every=20000, seed=5, slot_width=slot, snapshot_every=steps_per_snapshot,
+                        phi_in=phi_small)
     with open(os.path.join(os.path.dirname(OUT), "default.yaml"), "w") as f:
         f.write(default)
     print("wrote cases/default.yaml")

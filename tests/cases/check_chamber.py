@@ -4,8 +4,9 @@
   1. geometry as intended: the chamber outline, three ribs on the right wall, every probe region inside
      the chamber, each corner box inside its cavity under its rib's tip, the slot centred in the roof;
   2. particle accounting: injected = in the domain + removed + lost, exactly, and nothing lost;
-  3. the robust probes fire in the physically required order: t1 < t2, t3 < t4, t5 < t6 (a cavity is
-     reached before its rib corner) and t2 < t4 < t6 < t8 (the rib corners bottom-up, then full);
+  3. the probes fire in the physically required order: t1 < t2, t3 < t4, t5 < t6 (a cavity is reached
+     before its rib corner; first-particle events) and t2 < t4 < t6 < t8 (the rib corners bottom-up, then
+     full; the robust variants);
   4. the filling times within stated bands of the stored reference (cases/data/reference_chamber_2d_mini.yaml,
      an ensemble of seeds of the same case: band = the reference mean +- max(4 sd, 10 % of the mean)).
 
@@ -58,13 +59,16 @@ def main(case_file, out, ref_file):
         fails.append(f"accounting: injected {injected} != in the domain {inside} + removed {removed} + lost {lost}")
     if lost != 0:
         fails.append(f"{lost} particles lost")
-    t = {k: v(f"t{k}_robust") for k in range(1, 9)}
-    if any(x is None for x in t.values()):
-        fails.append(f"robust events that never fired: {[k for k, x in t.items() if x is None]}")
-    else:
-        for a, b in ((1, 2), (3, 4), (5, 6), (2, 4), (4, 6), (6, 8)):
-            if not t[a] < t[b]:
-                fails.append(f"order: t{a}_robust = {t[a]:.4f} s is not before t{b}_robust = {t[b]:.4f} s")
+    # A cavity before its rib corner: first-particle events (the corner box lies inside the cavity, so
+    # this holds exactly when the regions are right; a fill-fraction variant of the cavity may trail the
+    # box's first grain). The corners bottom-up and then full: the robust (fill-fraction) variants.
+    for suffix, pairs in (("", ((1, 2), (3, 4), (5, 6))), ("_robust", ((2, 4), (4, 6), (6, 8)))):
+        t = {k: v(f"t{k}{suffix}") for k in range(1, 9)}
+        for a, b in pairs:
+            if t[a] is None or t[b] is None:
+                fails.append(f"t{a}{suffix} or t{b}{suffix} never fired")
+            elif not t[a] < t[b]:
+                fails.append(f"order: t{a}{suffix} = {t[a]:.4f} s is not before t{b}{suffix} = {t[b]:.4f} s")
     ref = yaml.safe_load(open(ref_file))["reference"]
     for name, r in ref.items():
         x = obs.get(name, {}).get("value")
