@@ -8,18 +8,19 @@ effects:
   air_drag:
     description: >-
       the compressed air blown in with the sand: a planar jet from the slot to the floor (one-way Di Felice
-      drag, prescribed field, 10 degree spread), its speed at the slot the parameter
+      drag, prescribed field, 10 degree spread), its speed at the slot the parameter (air at 2-3 bar
+      leaves the slot at tens of m/s; at 2 mm grains only speeds well above the sand's 3 m/s matter)
     set: ["effects.air_drag={gas: {density: 1.2, viscosity: 1.8e-5}, law: di_felice, porosity: 1.0, field: {kind: jet, slot_center: [0.06, 0.125], slot_width: 0.02, direction: [0, -1], speed: {value}, spread: 10, length: 0.125}}"]
-    parameter: {name: jet_speed, unit: m/s, prior: [0, 12], off: 0}
+    parameter: {name: jet_speed, unit: m/s, prior: [0, 40], baseline: 0}
   wall_cohesion:
     description: particle-wall cohesion (JKR work of adhesion against the steel walls and ribs)
     set: ["interactions.1.cohesion_energy={value}"]
-    parameter: {name: W_pw, unit: J/m^2, prior: [0, 4], off: 0}
+    parameter: {name: W_pw, unit: J/m^2, prior: [0, 4], baseline: 0}
   wall_rolling:
     description: particle-wall rolling resistance
     set: ["interactions.1.rolling_friction={value}"]
-    parameter: {name: mu_r_pw, unit: "1", prior: [0, 0.5], off: 0}
+    parameter: {name: mu_r_pw, unit: "1", prior: [0, 0.5], baseline: 0}
   bridge_range:
     description: cohesion acting beyond contact (liquid bridges of the bentonite-water binder), rupture gap / R_eq
     set: ["interactions.0.bridge_range={value}"]
-    parameter: {name: rupture_gap, unit: "1", prior: [0, 0.3], off: 0}
+    parameter: {name: rupture_gap, unit: "1", prior: [0, 0.3], baseline: 0}

@@ -319,6 +319,32 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
                std::to_string(v.p_before) + " >= " + std::to_string(alpha) + ")";
     return v;
   }
+  // No held-out observations (e.g. a single measured number): nothing can validate a fit. Name the
+  // effects whose calibration fit closes the gap; more than one means the data cannot tell them apart.
+  const bool no_held = std::all_of(candidates.begin(), candidates.end(), [](const Candidate& c) { return c.dof_held == 0; });
+  if (no_held) {
+    std::vector<const Candidate*> closing;
+    for (const auto& c : candidates)
+      if (c.parameters == 1 && chi2_before - c.chi2_cal >= min_improvement &&
+          chi2_survival(c.chi2_cal, std::max(1, c.dof_cal)) >= alpha)
+        closing.push_back(&c);
+    std::string names;
+    for (const auto* c : closing) names += (names.empty() ? "" : ", ") + c->name;
+    if (closing.size() == 1) {
+      v.kind = "explained, not validated";
+      v.effect = closing[0]->name;
+      v.p_after = chi2_survival(closing[0]->chi2_cal, std::max(1, closing[0]->dof_cal));
+      v.reason = "only " + names + " closes the gap, but there are no held-out observations to test it on";
+    } else if (closing.size() > 1) {
+      v.kind = "under-determined";
+      v.effect = names;
+      v.reason = "each of " + names + " closes the gap on its own; with no held-out observations the data cannot tell them apart";
+    } else {
+      v.kind = "not explained by the catalogue";
+      v.reason = "no effect of the catalogue closes the gap within its prior (and there are no held-out observations)";
+    }
+    return v;
+  }
   for (int parameters : {1, 2}) {
     const Candidate* best = nullptr;
     for (const auto& c : candidates) {

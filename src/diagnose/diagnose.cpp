@@ -200,20 +200,20 @@ Catalogue load_catalogue(const std::string& path) {
     }
     if (!uses_value) fail(key + ".set", "no assignment uses {value} (the parameter)");
     const YAML::Node p = m["parameter"];
-    if (!p || !p.IsMap()) fail(key + ".parameter", "expected {name, unit, prior: [lo, hi], off}");
+    if (!p || !p.IsMap()) fail(key + ".parameter", "expected {name, unit, prior: [lo, hi], baseline}");
     for (const auto& f : p) {
       const auto k = f.first.as<std::string>();
-      if (k != "name" && k != "unit" && k != "prior" && k != "off") fail(key + ".parameter." + k, "unknown key (expected name, unit, prior, off)");
+      if (k != "name" && k != "unit" && k != "prior" && k != "baseline") fail(key + ".parameter." + k, "unknown key (expected name, unit, prior, baseline)");
     }
-    if (!p["name"] || !p["prior"] || !p["off"]) fail(key + ".parameter", "needs name, prior and off");
+    if (!p["name"] || !p["prior"] || !p["baseline"]) fail(key + ".parameter", "needs name, prior and baseline");
     e.parameter = p["name"].as<std::string>();
     if (p["unit"]) e.unit = p["unit"].as<std::string>();
     if (!p["prior"].IsSequence() || p["prior"].size() != 2) fail(key + ".parameter.prior", "expected [lo, hi]");
     e.lo = p["prior"][0].as<double>();
     e.hi = p["prior"][1].as<double>();
-    e.off = p["off"].as<double>();
+    e.off = p["baseline"].as<double>();
     if (!(e.hi > e.lo)) fail(key + ".parameter.prior", "hi must exceed lo");
-    if (e.off < e.lo || e.off > e.hi) fail(key + ".parameter.off", "must lie within the prior");
+    if (e.off < e.lo || e.off > e.hi) fail(key + ".parameter.baseline", "must lie within the prior");
     c.effects.push_back(std::move(e));
   }
   return c;
@@ -638,7 +638,10 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     c.dof_cal = r.verified ? r.verified_dof_cal : r.fit.dof_cal;
     c.dof_held = r.verified ? r.verified_dof_held : r.fit.dof_held;
     // A candidate that was not re-run cannot be named: its surrogate numbers only rank it.
-    if (!r.verified && gap_significant) c.chi2_held = std::max(c.chi2_held, chi2_held_before);
+    if (!r.verified && gap_significant) {
+      c.chi2_held = std::max(c.chi2_held, chi2_held_before);
+      c.chi2_cal = std::max(c.chi2_cal, chi2_before);
+    }
     candidates.push_back(c);
   }
   if (have_pair) candidates.push_back(Candidate{pair_name, 2, pair_chi2_cal, pair_chi2_held, pair_dof_cal, pair_dof_held});

@@ -62,7 +62,7 @@ def main():
     for k in range(a.cases):
         e = names[k % len(names)]
         p = cat[e]["parameter"]
-        lo, hi, off = float(p["prior"][0]), float(p["prior"][1]), float(p["off"])
+        lo, hi, off = float(p["prior"][0]), float(p["prior"][1]), float(p["baseline"])
         far = hi if abs(hi - off) >= abs(off - lo) else lo
         start = off + 0.3 * (far - off)
         theta = start + rng.random() * (far - start)

@@ -165,6 +165,11 @@ TEST(DiagnoseStats, VerdictNamesTheEffectOnlyWhenItBringsTheGapWithinNoise) {
   // A pair is named when no single explains.
   const std::vector<Candidate> pair = {{"a", 1, 40, 50, 10, 10}, {"b", 1, 60, 70, 10, 10}, {"a+b", 2, 9, 10, 10, 10}};
   EXPECT_EQ(decide(150, 20, 80, pair).effect, "a+b");
+  // One observation, no held-out data: one closing effect is named but not validated; two cannot be told apart.
+  const std::vector<Candidate> one = {{"a", 1, 0.1, 0, 1, 0}, {"b", 1, 30, 0, 1, 0}};
+  EXPECT_EQ(decide(40, 1, 0, one).kind, "explained, not validated");
+  const std::vector<Candidate> two = {{"a", 1, 0.1, 0, 1, 0}, {"b", 1, 0.5, 0, 1, 0}};
+  EXPECT_EQ(decide(40, 1, 0, two).kind, "under-determined");
 }
 
 TEST(DiagnoseObservations, LoadsProfilesSeriesAndRejectsBadInput) {

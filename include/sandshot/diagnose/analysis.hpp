@@ -87,7 +87,9 @@ struct Candidate {
   int dof_cal = 0, dof_held = 0;
 };
 struct Verdict {
-  std::string kind;                 // "no significant gap" | "explained" | "not explained by the catalogue"
+  // "no significant gap" | "explained" | "not explained by the catalogue"; without held-out observations
+  // "explained, not validated" (one effect closes the gap) or "under-determined" (several do)
+  std::string kind;
   std::string effect;               // the explaining candidate (kind == explained), else the best partial one
   double p_before = 1;              // chi-square p-value of all components before
   double p_after = 0;               // of all components after, with the named candidate

@@ -1,0 +1,18 @@
+# Effects catalogue of the 2-D sand-pile cases for `sandshot diagnose` (cases/README.md "Diagnosis"):
+# the --set assignments of each effect ({value} = its parameter), the prior range and the baseline (off).
+# Interactions: 0 = (sand, sand), 1 = (sand, steel), as in the case files.
+format: sandshot-effects/1
+seed_keys: [seed, sources.0.seed]
+effects:
+  bridge_range:
+    description: cohesion acting beyond contact (liquid bridges of the bentonite-water binder), rupture gap / R_eq
+    set: ["interactions.0.bridge_range={value}"]
+    parameter: {name: rupture_gap, unit: "1", prior: [0, 0.3], baseline: 0}
+  wall_cohesion:
+    description: particle-wall cohesion (the sand sticks to the box floor and walls; Table 3 leaves it out)
+    set: ["interactions.1.cohesion_energy={value}"]
+    parameter: {name: W_pw, unit: J/m^2, prior: [0, 1.0], baseline: 0}
+  wall_rolling:
+    description: particle-wall rolling resistance (Table 3 leaves it out)
+    set: ["interactions.1.rolling_friction={value}"]
+    parameter: {name: mu_r_pw, unit: "1", prior: [0, 0.5], baseline: 0}
