@@ -3,14 +3,14 @@
 # the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 1 of the paper's chamber: W = 0.48 m, H = 0.5 m, slot 0.04 m at x = 0.22..0.26; ribs 0.06 m deep, 0.02 m thick, bottoms at 0.1, 0.2, 0.3 m.
-# Inlet (2.0bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.74 s, phi_in = 0.7405, phi_bed = 0.6, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 6.471 m/s.
+# Inlet (2.0bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.74 s, phi_in = 0.6000, phi_bed = 0.6, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 7.986 m/s.
 # HEADLINE jobscript case: Tables 2-3 (R = 1 mm, E = 17 GPa, W_pp = 0.3, density 2100). Depth: N > 1e+06 needs
 # D > N (4/3 pi R^3) / (phi_bed A) = 29.53 mm (A = 0.2364 m^2, phi_bed = 0.6); D = 32 mm (5 % margin,
 # whole mm) holds 1.084e+06 spheres when full.
 # COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling
 # to t8, then full), r = particle-steps / s / core (5e+06 on the dense cohesive bed, bench/README.md; the
-# dilute jet is cheaper, load imbalance dearer). Here: N_full = 1.084e+06, t_end = 0.89 s, dt ~ 1.54e-07 s
-# (`sandshot check` prints the engine's), 5.78e+06 steps, N_avg = 6.33e+05 -> ~203 core-hours
+# dilute jet is cheaper, load imbalance dearer). Here: N_full = 1.084e+06, t_end = 0.89 s, dt ~ 1.5e-07 s
+# (`sandshot check` prints the engine's), 5.94e+06 steps, N_avg = 6.33e+05 -> ~209 core-hours
 # (~3 h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).
 # Checkpoints every 30 wall-clock minutes (keep 3); run it as a restart chain, e.g.
 # jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_2.0bar.yaml --jobs 4 --nodes 1
@@ -20,7 +20,7 @@
 # Filled chamber: phi_bed A D / (4/3 pi R^3) = 1.084e+06 spheres.
 dimension: 3
 domain: {lo: [-0.01, -0.01, 0], hi: [0.49, 0.54, 0.032], periodic: [false, false, true]}
-time: {end: 0.89, dt: auto, max_impact_speed: 10.6, collision_steps: 20}
+time: {end: 0.89, dt: auto, max_impact_speed: 12.1, collision_steps: 20}
 gravity: [0, -9.82, 0]
 seed: 7
 materials:
@@ -53,12 +53,12 @@ sources:
     name: shot
     material: sand
     radius: 0.001
-    from: [0.22105, 0.515]
-    to: [0.25895, 0.515]
+    from: [0.22, 0.4989]
+    to: [0.26, 0.4989]
     depth: [0, 0.032]
     direction: [0, -1, 0]
-    speed: {times: [0, 0.15025, 0.29675, 0.44325], values: [6.4713, 6.4713, 6.4713, 6.4713]}
-    packing_fraction: 0.7405
+    speed: {times: [0, 0.15025, 0.29675, 0.44325], values: [7.9865, 7.9865, 7.9865, 7.9865]}
+    packing_fraction: 0.6000
     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}
     end: 0.89
     seed: 7
@@ -85,7 +85,7 @@ probes:
       t5: {region: cavity3}
       t6: {region: corner3}
       t7: {region: cavity4}
-      t8: {region: top_band, fill_fraction: 0.8}
+      t8: {region: chamber, fill_fraction: 0.9}
   flow_front:
     at: [t2, t4, t6]
     x_range: [0.0, 0.48]

@@ -13,8 +13,13 @@ chamber_3d_fast_*.yaml (R = 2.5 mm, D = DEPTH_FAST_3D), chamber_3d_mini.yaml (th
 DEPTH_MINI_3D) and chamber_3d_million_*.yaml (the paper's material in a slice holding > 1e6 spheres, with a
 cost estimate in its header). Walls are rectangles (polygons) spanning the depth and 2R beyond it; the slice
 is a central one, so the paper's slot (0.54 of the 0.60 m depth, centred) spans all of it (`depth: [0, D]`).
-3-D uses density 2100, W_pp = 0.3 (R / 1 mm)^2 (Table 3), hexagonal close packing of the stream (0.7405) and a
-settled bed of 0.60.
+3-D uses density 2100, W_pp = 0.3 (R / 1 mm)^2 (Table 3), a stream and a settled bed at 0.60 (as in 2-D, the stream at the bed's packing).
+
+Inlet knots (Section 5.3): v_i = A_i / (dt_i W_s) from the filled areas A_1..A_4 and the intervals
+(t2, t4 - t2, t6 - t4, t8 - t6). The text gives only t8, so we use mass balance over the whole shot,
+phi_in v W_s t8 = phi_bed A_total, and split t2, t4, t6 in proportion to the cumulative areas (a
+constant volumetric rate: the only assumption that uses no unreported time). The knots are written
+into each case as `speed: {times, values}` so measured t2, t4, t6 can replace them.
 
 Inlet knots (Section 5.3): v_i = A_i / (dt_i W_s) from the filled areas A_1..A_4 and the intervals
 (t2, t4 - t2, t6 - t4, t8 - t6). The text gives only t8, so we use mass balance over the whole shot,
@@ -29,12 +34,16 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(os.path.dirname(HERE), "disamatic")
 
-PHI_IN = math.pi / (2 * math.sqrt(3))   # hexagonal packing of the incoming stream (the paper, Section 5.3)
-PHI_BED = 0.82                          # CHOICE: solid fraction of the deposited 2-D bed (random disc packing ~0.82;
-                                        # measured in our runs, cases/README.md)
-PHI_IN_3D = math.pi / (3 * math.sqrt(2))  # 3-D: hexagonal close packing of the incoming stream ("the ideal particle packing
-                                          # fraction (hexagonal packing fraction)", Section 5.3)
-PHI_BED_3D = 0.60                         # CHOICE: solid fraction of the deposited 3-D bed (random sphere packing)
+PHI_BED = 0.70                          # MEASURED: solid fraction of the deposited cohesive 2-D bed (the mini shot
+                                        # packs at 0.68-0.70, far looser than random discs' 0.82: cohesion and
+                                        # rolling resistance keep voids open; cases/README.md "DISAMATIC chamber")
+# DEVIATION: the paper computes the particle rate with the hexagonal packing 0.9069 but its velocities
+# v_i = A_i / (dt_i W_s) fill the area at the slot's volume rate, i.e. a stream as dense as the bed. We
+# take the stream at the bed's packing, so v = A / (W_s t8) is the paper's own formula; a hexagonal
+# stream also cannot be injected with the paper's noise (the slot source then delivers ~78 %).
+PHI_IN = PHI_BED
+PHI_BED_3D = 0.60                       # CHOICE: solid fraction of the deposited 3-D bed (random sphere packing ~0.6; not yet measured)
+PHI_IN_3D = PHI_BED_3D                  # 3-D stream at the bed's packing, as in 2-D (the DEVIATION above)
 G = 9.82
 T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}  # Section 5.1, measured
 
@@ -160,10 +169,11 @@ def vec(v):
 
 
 def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_comment, collision_steps=20,
-              v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None, depth=None, checkpoint_minutes=0):
-    """depth None: the 2-D section; depth D: the 3-D slice z = 0..D, periodic in z (density 2100, 3-D packings)."""
+              v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None, phi_in=PHI_IN, front_bin=None,
+              depth=None, checkpoint_minutes=0):
+    """depth None: the 2-D section; depth D: the 3-D slice z = 0..D, periodic in z (density 2100, PHI_BED_3D)."""
     three = depth is not None
-    phi_in, phi_bed = (PHI_IN_3D, PHI_BED_3D) if three else (PHI_IN, PHI_BED)
+    phi_bed = PHI_BED_3D if three else PHI_BED
     g = geometry(scale, slot_width, R)
     times, values, A = knots(g, t8, phi_in, phi_bed)
     rho = 2100.0 if three else 1720.0
@@ -205,15 +215,17 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append("  - {materials: [sand, steel], restitution: 0.01, friction: 0.35}\n")
     lines.append("walls:\n")
     lines.append(walls_3d(g, -2 * R, depth + 2 * R) if three else walls_2d(g))
-    y_in = g["H"] + 0.5 * g["neck"]
+    # CHOICE: the rows enter at the roof, just inside the chamber: with the paper's +-1 m/s horizontal noise,
+    # rows started up in the neck hit its walls and block the next rows (the inlet then falls ~30 % short).
+    y_in = g["H"] - 1.1 * R
     lines.append("sources:\n")
     lines.append("  - type: slot\n    name: shot\n    material: sand\n")
     lines.append(f"    radius: {R:.4g}\n")
-    zc = ", 0" if three else ""
-    lines.append(f"    from: [{g['x0'] + R * 1.05:.5g}, {y_in:.5g}]\n    to: [{g['x1'] - R * 1.05:.5g}, {y_in:.5g}]\n")
+    # The slot's edges: the source computes the rate from |to - from| = W_s and keeps its rows R inside.
+    lines.append(f"    from: [{g['x0']:.5g}, {y_in:.5g}]\n    to: [{g['x1']:.5g}, {y_in:.5g}]\n")
     if three:
         lines.append(f"    depth: [0, {depth:.5g}]\n")
-    lines.append(f"    direction: [0, -1{zc}]\n")
+    lines.append("    direction: [0, -1, 0]\n" if three else "    direction: [0, -1]\n")
     lines.append(f"    speed: {{times: {vec(times)}, values: {vec(values)}}}\n")
     lines.append(f"    packing_fraction: {phi_in:.4f}\n")
     lines.append("    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}\n")
@@ -228,9 +240,12 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
           ("t6", "corner3"), ("t7", "cavity4")]
     for e, r in ev:
         lines.append(f"      {e}: {{region: {r}}}\n")
-    lines.append("      t8: {region: top_band, fill_fraction: 0.8}\n")
+    # CHOICE: t8 = the chamber 90 % full (fill fraction of the whole chamber at the bed's packing). Without
+    # the air's compaction the last corners under the roof stay open (the shot stops when the heap under the
+    # slot reaches the roof), so a band under the roof never fills; the global fraction is robust.
+    lines.append("      t8: {region: chamber, fill_fraction: 0.9}\n")
     lines.append("  flow_front:\n    at: [t2, t4, t6]\n")
-    lines.append(f"    x_range: [0.0, {g['W']:.4g}]\n    bin_width: {max(0.02 * scale, 4 * R):.4g}\n"
+    lines.append(f"    x_range: [0.0, {g['W']:.4g}]\n    bin_width: {front_bin or max(0.02 * scale, 4 * R):.4g}\n"
                  f"    cell_height: {max(0.01 * scale, 2.5 * R):.4g}\n    solid_fraction: 0.3\n    floor: 0.0\n")
     lines.append("stop:\n  after_event: {event: t8, delay: 0.02}\n")
     lines.append(f"neighbor: {{max_radius: {R:.4g}}}\n")
@@ -292,7 +307,7 @@ def cases_3d():
                         1.0, R, float(f"{E:.3g}"), W, 0.5, t8, p, t8 + 0.15,
                         [f"FAST: E sized for a 5 % sphere-sphere overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
                          f"W_pp = 0.3 (R / 1 mm)^2 = {W:.4g} J/m^2 (Table 3's 3-D W at the paper's R, Bond-number scaling); density 2100 (Table 2, 3-D)."],
-                        v_max=v_max, thermo_every=20000, depth=D)
+                        v_max=v_max, thermo_every=20000, depth=D, phi_in=PHI_IN_3D)
         written.append((f"chamber_3d_fast_{p}.yaml", txt))
         # Headline: the paper's material (Tables 2-3, R = 1 mm, E = 17 GPa) in a slice deep enough for > 1e6 spheres.
         R = R_paper
@@ -319,21 +334,21 @@ def cases_3d():
                          f"Checkpoints every {MILLION_CKPT_MIN} wall-clock minutes (keep 3); run it as a restart chain, e.g.",
                          f"jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_{p}.yaml --jobs 4 --nodes 1",
                          "--ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest."],
-                        v_max=v_max, thermo_every=20000, depth=D, checkpoint_minutes=MILLION_CKPT_MIN)
+                        v_max=v_max, thermo_every=20000, depth=D, checkpoint_minutes=MILLION_CKPT_MIN, phi_in=PHI_IN_3D)
         written.append((f"chamber_3d_million_{p}.yaml", txt))
     # Quarter-scale mini (the 2-D mini's slice): R = 2 mm, 20 mm slot, 3 m/s inlet.
-    R, scale, v_in, slot, D = 0.002, 0.25, 3.0, 0.02, DEPTH_MINI_3D
+    R, scale, v_in, slot, D = 0.002, 0.25, 3.0, 0.024, DEPTH_MINI_3D
     g = geometry(scale, slot, R)
     A = sum(areas(g))
     t8_mini = PHI_BED_3D * A / (PHI_IN_3D * g["Ws"] * v_in)
     v_max = v_in + math.sqrt(2 * G * g["H"]) + 1.0
     E = fast_youngs_modulus_3d(R, 2100.0, v_max)
     W = W3D * (R / R_paper) ** 2
-    txt = case_text("chamber_3d_mini", f"Quarter-scale DISAMATIC chamber with a 20 mm slot, 3-D periodic slice D = {D * 1e3:g} mm (the 2-D mini's slice)",
+    txt = case_text("chamber_3d_mini", f"Quarter-scale DISAMATIC chamber with a 24 mm slot, 3-D periodic slice D = {D * 1e3:g} mm (the 2-D mini's slice)",
                     scale, R, float(f"{E:.3g}"), W, 0.5, t8_mini, f"{v_in} m/s inlet", t8_mini + 0.12,
                     [f"A study variant, not a paper preset: quarter scale, R = 2 mm, inlet {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
                      f"E = {E:.3g} Pa for a 5 % sphere overlap at {v_max:.3g} m/s, W_pp = 0.3 (R / 1 mm)^2 = {W:.3g} J/m^2 (Bond-number scaling)."],
-                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, depth=D)
+                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, depth=D, phi_in=PHI_IN_3D)
     written.append(("chamber_3d_mini.yaml", txt))
     return written
 
@@ -362,18 +377,47 @@ def main():
         written.append((f"chamber_2d_fast_{p}.yaml", txt))
     # The quarter-scale study case (CI tests and the diagnosis study): 0.12 x 0.125 m, R = 2 mm, a slow
     # inlet (3 m/s), so one shot is ~10 s of one core.
-    R, scale, v_in, slot = 0.002, 0.25, 3.0, 0.02
+    # Slots only 5-6 grains wide hold ~4-5 grains per hexagonal row: a stream at 0.70 exceeds what rows
+    # with the +-1 m/s noise can take (the source reported ~37 % deficit), so the small cases use a
+    # 0.55 stream (CHOICE), well inside the capacity.
+    R, scale, v_in, slot, phi_small = 0.002, 0.25, 3.0, 0.024, 0.55
     g = geometry(scale, slot, R)
     A = sum(areas(g))
-    t8_mini = PHI_BED * A / (PHI_IN * g["Ws"] * v_in)
+    t8_mini = PHI_BED * A / (phi_small * g["Ws"] * v_in)
     v_max = v_in + math.sqrt(2 * G * g["H"]) + 1.0
     E = fast_youngs_modulus(R, 1720.0, v_max)
-    txt = case_text("chamber_2d_mini", "Quarter-scale DISAMATIC chamber with a 20 mm slot, 2-D (CI tests and the diagnosis study)", scale, R,
+    txt = case_text("chamber_2d_mini", "Quarter-scale DISAMATIC chamber with a 24 mm slot, 2-D (CI tests and the diagnosis study)", scale, R,
                     float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_mini, f"{v_in} m/s inlet", t8_mini + 0.12,
-                    [f"A study variant, not a paper preset: quarter scale, R = 2 mm, inlet {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
+                    [f"A study variant, not a paper preset: quarter scale, 24 mm slot, 30 mm front columns (4), R = 2 mm, a 0.55 stream at {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
                      f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling)."],
-                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot)
+                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, phi_in=phi_small, front_bin=0.03)
     written.append(("chamber_2d_mini.yaml", txt))
+    # The half-scale 2.0 bar shot (the README's default case): 0.24 x 0.25 m, R = 3 mm and a 30 mm slot
+    # (5 grains wide; the geometric half would be 20 mm, too narrow for the coarse grains), the 2.0 bar
+    # inlet speed; t8 by mass balance 0.25 s. ~1,300 discs when full, a few minutes on 2 cores (R = 2 mm
+    # with a 20 mm slot took over 10 minutes).
+    R, scale, slot = 0.003, 0.5, 0.03
+    g = geometry(scale, slot, R)
+    v2 = knots(geometry(1.0), T8["2.0bar"])[1][0]
+    A = sum(areas(g))
+    t8_half = PHI_BED * A / (phi_small * g["Ws"] * v2)
+    v_max = v2 + math.sqrt(2 * G * g["H"]) + 1.0
+    E = fast_youngs_modulus(R, 1720.0, v_max)
+    half_comment = [f"Half scale with a 30 mm slot, R = 3 mm, the 2.0 bar inlet speed {v2:.3g} m/s: t8 by mass balance {t8_half:.3f} s;",
+                    f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s; W_pp = 0.5 (R / 1 mm)^2."]
+    txt = case_text("chamber_2d_half_2.0bar", "Half-scale DISAMATIC sand shot, 2-D, 2.0 bar inlet speed, FAST preset", scale, R,
+                    float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale", t8_half + 0.1,
+                    half_comment, v_max=v_max, thermo_every=20000, seed=5, slot_width=slot, phi_in=phi_small)
+    written.append(("chamber_2d_half_2.0bar.yaml", txt))
+    steps_per_snapshot = 10000  # ~0.01 s at this case's dt
+    default = case_text("default", "The README's default case: a small fast 2-D DISAMATIC shot (half-scale chamber, 2.0 bar inlet speed)",
+                        scale, R, float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_half, "2.0 bar speed, half scale",
+                        t8_half + 0.1, half_comment + ["Same as cases/disamatic/chamber_2d_half_2.0bar.yaml, with snapshots for the flow pictures."],
+                        v_max=v_max, thermo_every=20000, seed=5, slot_width=slot, snapshot_every=steps_per_snapshot,
+                        phi_in=phi_small)
+    with open(os.path.join(os.path.dirname(OUT), "default.yaml"), "w") as f:
+        f.write(default)
+    print("wrote cases/default.yaml")
     written += cases_3d()
     os.makedirs(OUT, exist_ok=True)
     for fname, txt in written:
