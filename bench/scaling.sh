@@ -89,6 +89,7 @@ done
 # Efficiency against the 1-rank row (else the first row).
 awk -F, -v OFS=, 'NR == FNR { if (FNR > 1 && (base == "" || $1 == 1) && !got) { base = $6; if ($1 == 1) got = 1 } next }
   FNR == 1 { print; next } { $7 = sprintf("%.4f", $6 / base); print }' "$csv" "$csv" > "$csv.tmp" && mv "$csv.tmp" "$csv"
-echo "# sandshot $mode scaling, case $cs ($( [ "$mode" = weak ] && echo "per rank: $(basename "$base")" || basename "$big")), $warm+$steps steps, $(hostname), $(date -u +%FT%TZ)"
+if [ "$mode" = weak ]; then what="per rank: $(basename "$base")"; else what=$(basename "$big"); fi
+echo "# sandshot $mode scaling, case $cs ($what), $warm+$steps steps, $(hostname), $(date -u +%FT%TZ)"
 column -s, -t "$csv"
 echo "# csv: $csv"

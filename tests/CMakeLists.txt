@@ -162,3 +162,31 @@ add_test(NAME cases_chamber_mini
          COMMAND bash -c "rm -rf chamber_mini && mpirun -np 2 --oversubscribe $<TARGET_FILE:sandshot> run ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml --out chamber_mini --quiet && /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cases/check_chamber.py ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml chamber_mini ${PROJECT_SOURCE_DIR}/cases/data/reference_chamber_2d_mini.yaml"
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(cases_chamber_mini PROPERTIES LABELS cases TIMEOUT 300 ENVIRONMENT "${_ckpt_env}")
+
+# observe + diagnose end to end with the smallest settings (well-formed outputs, a bad catalogue refused).
+add_test(NAME diagnose_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/smoke.sh $<TARGET_FILE:sandshot>
+                                     ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/diagnose_smoke)
+set_tests_properties(diagnose_smoke PROPERTIES LABELS diagnose TIMEOUT 900 ENVIRONMENT "${_ckpt_env}")
+
+# The withheld-effect check of `sandshot diagnose` (tests/diagnose/withheld.py) on the small chamber:
+# synthetic observations with an effect switched on at a random parameter, diagnosed without being told.
+# CI: a fixed-seed subset (one withheld air drag, one withheld bridge range, a null case and an
+# out-of-catalogue restitution change); `long`: ten withheld cases over four effects, hit rate >= 80 %.
+set(_diag_obs "t1_robust,t2_robust,t3_robust,t4_robust,t5_robust,t6_robust,t7_robust,t8_robust,front_t2,front_t4,front_t6")
+add_test(NAME diagnose_withheld_ci
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
+                 --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml
+                 --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_mini.yaml --work diagnose_withheld_ci
+                 --cases 2 --null --out-of-catalogue interactions.0.restitution=0.3 --effects air_drag,bridge_range
+                 --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 1.0
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+# Labelled long as well until its pass is measured (see the issue notes): the statistics of these small
+# ensembles are not yet reliable enough to gate CI on.
+set_tests_properties(diagnose_withheld_ci PROPERTIES LABELS "diagnose;long" TIMEOUT 2400 ENVIRONMENT "${_ckpt_env}")
+add_test(NAME diagnose_withheld_long
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
+                 --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml
+                 --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_mini.yaml --work diagnose_withheld_long
+                 --cases 10 --seed 7 --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 0.8
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(diagnose_withheld_long PROPERTIES LABELS "diagnose;long" TIMEOUT 14400 ENVIRONMENT "${_ckpt_env}")

@@ -29,7 +29,9 @@ done
 kill_all
 wait "$pid" 2>/dev/null
 sleep 0.5
+# shellcheck disable=SC2012  # our own ckpt-<step>.h5 names
 echo "killed during a write: $caught; files: $(ls "$dir" | tr '\n' ' ')"
+# shellcheck disable=SC2012  # our own ckpt-<step>.h5 names
 latest=$(ls "$dir"/ckpt-*.h5 | sed 's/.*ckpt-\([0-9]*\)\.h5/\1/' | sort -n | tail -1)
 [ -n "$latest" ] || fail "no complete checkpoint left"
 mpirun -np 2 --oversubscribe "$bin" run "$case_file" --out "$work/out" --quiet --restart latest \

@@ -18,6 +18,7 @@ wait "$pid"; rc=$?
 [ "$rc" -eq 0 ] || fail "exit status $rc after SIGUSR1"
 grep -q "stopped by signal" "$work/stderr" || fail "no 'stopped by signal' message on stderr"
 grep -q "stopped by signal 10" "$work/out/log.txt" || fail "no 'stopped by signal 10' line in log.txt"
+# shellcheck disable=SC2012  # our own ckpt-<step>.h5 names
 ckpt=$(ls "$work/out/checkpoints"/ckpt-*.h5 2>/dev/null | head -1)
 [ -n "$ckpt" ] || fail "no checkpoint written"
 [ -z "$(ls "$work/out/checkpoints"/*.tmp 2>/dev/null)" ] || fail "a .tmp file was left behind"

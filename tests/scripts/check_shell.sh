@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # ctest `shell_scripts` (label unit): `bash -n` and shellcheck on every shell script of .ci/,
-# jobscripts/*.sh, bench/*/*.sh and tests/scripts/*.sh. Usage: check_shell.sh SOURCE_DIR
+# jobscripts/*.sh, bench/*.sh, bench/*/*.sh and tests/*/*.sh. Usage: check_shell.sh SOURCE_DIR
 set -euo pipefail
 src=${1:?usage: check_shell.sh SOURCE_DIR}
 cd "$src"
@@ -12,7 +12,7 @@ fi
 
 scripts=()
 shopt -s nullglob
-for f in .ci/* jobscripts/*.sh bench/*/*.sh tests/scripts/*.sh; do
+for f in .ci/* jobscripts/*.sh bench/*.sh bench/*/*.sh tests/*/*.sh; do
   [[ -f "$f" ]] || continue
   # .ci/ may hold non-shell files (e.g. YAML): take those with a shell shebang or a .sh name.
   first=$(head -n 1 "$f")
