@@ -66,7 +66,7 @@ probes:
       t8: {region: chamber, fill_fraction: 0.9}
   flow_front:
     at: [t2, t4, t6]
-    x_range: [0.0, 0.24]
+    x_range: [0.0, 0.21]
     bin_width: 0.012
     cell_height: 0.0075
     solid_fraction: 0.3

@@ -65,7 +65,7 @@ probes:
       t8: {region: chamber, fill_fraction: 0.9}
   flow_front:
     at: [t2, t4, t6]
-    x_range: [0.0, 0.48]
+    x_range: [0.0, 0.42]
     bin_width: 0.02
     cell_height: 0.01
     solid_fraction: 0.3

@@ -4,7 +4,7 @@
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 0.25 of the paper's chamber: W = 0.12 m, H = 0.125 m, slot 0.024 m at x = 0.048..0.072; ribs 0.015 m deep, 0.005 m thick, bottoms at 0.025, 0.05, 0.075 m.
 # Inlet (3.0 m/s inlet): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.2612 s, phi_in = 0.5500, phi_bed = 0.7, areas A1..A4 = 0.003, 0.002925, 0.002925, 0.005925 m^2 -> v = 3 m/s.
-# A study variant, not a paper preset: quarter scale, 24 mm slot, 30 mm front columns (4), R = 2 mm, a 0.55 stream at 3.0 m/s (t8 by mass balance 0.261 s),
+# A study variant, not a paper preset: quarter scale, 24 mm slot, 35 mm front columns (3), R = 2 mm, a 0.55 stream at 3.0 m/s (t8 by mass balance 0.261 s),
 # E = 7.23e+08 Pa for a 5 % overlap at 5.57 m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling).
 dimension: 2
 domain: {lo: [-0.0025, -0.0025], hi: [0.1225, 0.1435]}
@@ -65,8 +65,8 @@ probes:
       t8: {region: chamber, fill_fraction: 0.9}
   flow_front:
     at: [t2, t4, t6]
-    x_range: [0.0, 0.12]
-    bin_width: 0.03
+    x_range: [0.0, 0.105]
+    bin_width: 0.035
     cell_height: 0.005
     solid_fraction: 0.3
     floor: 0.0

@@ -79,7 +79,7 @@ probes:
       t8: {region: chamber, fill_fraction: 0.9}
   flow_front:
     at: [t2, t4, t6]
-    x_range: [0.0, 0.12]
+    x_range: [0.0, 0.105]
     bin_width: 0.008
     cell_height: 0.005
     solid_fraction: 0.3

@@ -245,7 +245,8 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     # slot reaches the roof), so a band under the roof never fills; the global fraction is robust.
     lines.append("      t8: {region: chamber, fill_fraction: 0.9}\n")
     lines.append("  flow_front:\n    at: [t2, t4, t6]\n")
-    lines.append(f"    x_range: [0.0, {g['W']:.4g}]\n    bin_width: {front_bin or max(0.02 * scale, 4 * R):.4g}\n"
+    # Columns left of the rib tips only: a column through a rib reports the front under the rib.
+    lines.append(f"    x_range: [0.0, {g['tip']:.4g}]\n    bin_width: {front_bin or max(0.02 * scale, 4 * R):.4g}\n"
                  f"    cell_height: {max(0.01 * scale, 2.5 * R):.4g}\n    solid_fraction: 0.3\n    floor: 0.0\n")
     lines.append("stop:\n  after_event: {event: t8, delay: 0.02}\n")
     lines.append(f"neighbor: {{max_radius: {R:.4g}}}\n")
@@ -388,9 +389,9 @@ def main():
     E = fast_youngs_modulus(R, 1720.0, v_max)
     txt = case_text("chamber_2d_mini", "Quarter-scale DISAMATIC chamber with a 24 mm slot, 2-D (CI tests and the diagnosis study)", scale, R,
                     float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8_mini, f"{v_in} m/s inlet", t8_mini + 0.12,
-                    [f"A study variant, not a paper preset: quarter scale, 24 mm slot, 30 mm front columns (4), R = 2 mm, a 0.55 stream at {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
+                    [f"A study variant, not a paper preset: quarter scale, 24 mm slot, 35 mm front columns (3), R = 2 mm, a 0.55 stream at {v_in} m/s (t8 by mass balance {t8_mini:.3f} s),",
                      f"E = {E:.3g} Pa for a 5 % overlap at {v_max:.3g} m/s, W_pp = 0.5 (R / 1 mm)^2 (Bond-number scaling)."],
-                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, phi_in=phi_small, front_bin=0.03)
+                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, phi_in=phi_small, front_bin=0.035)
     written.append(("chamber_2d_mini.yaml", txt))
     # The half-scale 2.0 bar shot (the README's default case): 0.24 x 0.25 m, R = 3 mm and a 30 mm slot
     # (5 grains wide; the geometric half would be 20 mm, too narrow for the coarse grains), the 2.0 bar

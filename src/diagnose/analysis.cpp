@@ -350,7 +350,9 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
     for (const auto& c : candidates) {
       if ((c.parameters == 1) != (parameters == 1)) continue;
       const bool improves = chi2_held_before - c.chi2_held >= min_improvement;
-      const bool within_noise = p_total(c) >= alpha && chi2_survival(c.chi2_held, std::max(1, c.dof_held)) >= alpha;
+      // The held-out gap within noise decides; the calibration chi2 of a few re-runs is too noisy to veto
+      // (it is reported as p_after).
+      const bool within_noise = chi2_survival(c.chi2_held, std::max(1, c.dof_held)) >= alpha;
       if (improves && within_noise && (!best || c.chi2_held < best->chi2_held)) best = &c;
     }
     if (best) {

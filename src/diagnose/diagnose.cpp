@@ -377,7 +377,6 @@ namespace {
 struct EffectResult {
   const EffectSpec* spec = nullptr;
   ResponseSurface surface;
-  std::vector<DesignPoint> points;
   EffectFit fit;
   double first_theta = kNaN;  // the surrogate's value before the verification runs refined it
   bool verified = false;
@@ -553,7 +552,6 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     EffectResult r;
     r.spec = effects[e];
     r.surface = fit_response_surface(pts, effects[e]->lo, effects[e]->hi, comps.size());
-    r.points = pts;
     r.fit = fit_effect(r.surface, comps, cal, floor);
     say(comm, effects[e]->name + ": " + effects[e]->parameter + " = " + num(r.fit.theta) + " +- " + num(r.fit.sigma) +
                   " " + effects[e]->unit + "; held-out chi2 " + num(chi2_held_before) + " -> " + num(r.fit.chi2_held) + " (surrogate)");
@@ -570,7 +568,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   if (gap_significant)
     for (std::size_t v = 0; v < n_verify; ++v) {
       const auto& r = er[order[v]];
-      for (int k = 0; k < std::max(2, o.repeats); ++k)
+      for (int k = 0; k < std::max(3, o.repeats); ++k)
         for (const auto& q : add(r.spec->name + "/fit_seed" + std::to_string(k), effect_sets(*r.spec, r.fit.theta), k,
                                  r.spec->name + " fitted " + num(r.fit.theta) + " seed " + std::to_string(k)))
           vreq.push_back(q);
@@ -587,7 +585,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     have_pair = true;
     auto sets = effect_sets(*a.spec, pair.theta_a);
     for (const auto& s : effect_sets(*b.spec, pair.theta_b)) sets.push_back(s);
-    for (int k = 0; k < std::max(2, o.repeats); ++k)
+    for (int k = 0; k < std::max(3, o.repeats); ++k)
       for (const auto& q : add("pair/fit_seed" + std::to_string(k), sets, k, pair_name + " fitted seed " + std::to_string(k)))
         vreq.push_back(q);
   }
@@ -603,20 +601,8 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   for (std::size_t v = 0; v < n_verify && gap_significant; ++v) {
     auto& r = er[order[v]];
     r.verified = true;
-    const std::size_t first_run = vat;
-    r.verified_after = verified_gaps(std::max(2, o.repeats));
-    // The re-runs are one more design point where it matters most: refit the surface with them, so the
-    // reported value and sigma use every run (the verdict's numbers stay those of the re-runs).
-    DesignPoint at_fit;
-    at_fit.theta = r.fit.theta;
-    for (std::size_t k = first_run; k < vat; ++k) at_fit.runs.push_back(logical(vres, k));
-    r.points.push_back(at_fit);
+    r.verified_after = verified_gaps(std::max(3, o.repeats));
     r.first_theta = r.fit.theta;
-    r.surface = fit_response_surface(r.points, r.spec->lo, r.spec->hi, comps.size());
-    const EffectFit refined = fit_effect(r.surface, comps, cal, floor);
-    r.fit.theta = refined.theta;
-    r.fit.sigma = refined.sigma;
-    r.fit.at_prior_edge = refined.at_prior_edge;
     r.verified_chi2_cal = chi2_of(r.verified_after, cal, &r.verified_dof_cal);
     r.verified_chi2_held = chi2_of(r.verified_after, held, &r.verified_dof_held);
   }
@@ -624,7 +610,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   double pair_chi2_cal = kNaN, pair_chi2_held = kNaN;
   int pair_dof_cal = 0, pair_dof_held = 0;
   if (have_pair) {
-    pair_after = verified_gaps(std::max(2, o.repeats));
+    pair_after = verified_gaps(std::max(3, o.repeats));
     pair_chi2_cal = chi2_of(pair_after, cal, &pair_dof_cal);
     pair_chi2_held = chi2_of(pair_after, held, &pair_dof_held);
   }
