@@ -64,6 +64,10 @@ target_compile_definitions(sandshot_lib PUBLIC SANDSHOT_VERSION="${PROJECT_VERSI
 # diagnose renders its plots with cases/tools/plot_diagnosis.py from the source tree.
 set_source_files_properties(src/diagnose/diagnose.cpp PROPERTIES COMPILE_DEFINITIONS SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 sandshot_set_warnings(sandshot_lib)
+# sqrt and friends need not set errno: the compiler then emits the bare instruction, same result.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(sandshot_lib PUBLIC -fno-math-errno)
+endif()
 
 add_executable(sandshot src/app/main.cpp)
 target_link_libraries(sandshot PRIVATE sandshot_lib CLI11::CLI11)

@@ -106,6 +106,7 @@ std::vector<ParticleSeed> generate_particles(const io::CaseConfig& c) {
       random_fill(c, b, blk, out);
     } else if (blk.kind == "lammps_data") {
       const io::LammpsData data = io::read_lammps_data(blk.path);
+      out.reserve(out.size() + data.x.size());
       for (std::size_t k = 0; k < data.x.size(); ++k) {
         ParticleSeed s;
         s.x = data.x[k];

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <numeric>
 #include <stdexcept>
+#include <utility>
 
 namespace sandshot::engine {
 namespace {
@@ -26,9 +27,11 @@ struct ScopedTimer {
 }  // namespace
 
 Simulation::Simulation(io::CaseConfig config, MPI_Comm comm) : config_(std::move(config)), comm_(comm) {
-  const std::vector<ParticleSeed> seeds = generate_particles(config_);
-  setup_common(seeds);
-  add_particles(seeds);
+  {
+    std::vector<ParticleSeed> seeds = generate_particles(config_);
+    setup_common(seeds);
+    add_particles(std::move(seeds));  // moved, not copied: the seeds are not held twice during setup
+  }
   rebuild();
   compute_forces();
 }
@@ -144,11 +147,14 @@ void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
   // and, through the decomposition's cutoff, the ghost layer.
   range_ = 0.0;
   bridging_ = false;
-  for (const auto& l : laws_)
+  rolling_ = false;
+  for (const auto& l : laws_) {
+    if (l.rolling_friction > 0.0) rolling_ = true;
     if (l.bridge_range > 0.0) {
       bridging_ = true;
       range_ = std::max(range_, l.bridge_range * r_max_);
     }
+  }
   if (config_.effects.air_drag.enabled) {
     effects::AirDrag drag(config_.effects.air_drag, dimension_);
     body_forces_.push_back([drag](ParticleStore& p, std::size_t n, double t) { drag(p, n, t); });
@@ -187,7 +193,7 @@ long Simulation::total_steps() const {
   return static_cast<long>(std::ceil(config_.time.end / limits_.chosen - 1e-9));
 }
 
-std::size_t Simulation::add_particles(const std::vector<ParticleSeed>& seeds) {
+void Simulation::check_seeds(const std::vector<ParticleSeed>& seeds) const {
   for (const auto& s : seeds) {
     if (s.radius > r_max_ * (1 + 1e-12))
       throw std::runtime_error("particle of radius " + std::to_string(s.radius) +
@@ -195,9 +201,21 @@ std::size_t Simulation::add_particles(const std::vector<ParticleSeed>& seeds) {
                                " m); set neighbor.max_radius");
     if (!(s.radius > 0)) throw std::runtime_error("particle radius must be > 0");
   }
+}
+
+std::size_t Simulation::add_particles(const std::vector<ParticleSeed>& seeds) {
+  check_seeds(seeds);
   pending_add_.insert(pending_add_.end(), seeds.begin(), seeds.end());
   rebuild_requested_ = true;
   return seeds.size();
+}
+
+std::size_t Simulation::add_particles(std::vector<ParticleSeed>&& seeds) {
+  if (!pending_add_.empty()) return add_particles(std::as_const(seeds));
+  check_seeds(seeds);
+  pending_add_ = std::move(seeds);
+  rebuild_requested_ = true;
+  return pending_add_.size();
 }
 
 std::size_t Simulation::remove_particles(const std::function<bool(std::size_t)>& remove) {
@@ -250,6 +268,10 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
   {
     ScopedTimer t(times_.neighbor);
     records = restored ? *restored : neighbor::export_history(p_, pairs_, wall_list_);
+    // The lists are rebuilt from the records: release them now, so that the old lists, the records and
+    // the new lists are never all held at once (the peak of a rebuild).
+    pairs_ = neighbor::PairList{};
+    wall_list_ = neighbor::WallList{};
     p_.clear_ghosts();
     std::size_t removed_here = 0;
     if (pending_remove_.size() == p_.n_local && !pending_remove_.empty()) {
@@ -270,7 +292,16 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
     unsigned long removed_global = removed_here;
     MPI_Allreduce(MPI_IN_PLACE, &removed_global, 1, MPI_UNSIGNED_LONG, MPI_SUM, comm_);
     removed_total_ += removed_global;
-    // New particles: every rank saw the same list; keep those in my blocks.
+    // New particles: every rank saw the same list; keep those in my blocks. Reserve first, so that the
+    // fields do not grow by doubling (which holds old and new buffers at once, and leaves slack).
+    if (!pending_add_.empty()) {
+      std::size_t mine = 0;
+      for (const auto& s : pending_add_) mine += dec_->owner(dec_->block_of(s.x)) == rank_ ? 1 : 0;
+#define SANDSHOT_RESERVE_FIELD(type, name, unit, meaning) p_.name.reserve(p_.n_local + mine);
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_RESERVE_FIELD)
+#undef SANDSHOT_RESERVE_FIELD
+      records.offset.reserve(p_.n_local + mine + 1);
+    }
     for (const auto& s : pending_add_) {
       const GlobalId id = next_id_++;
       if (dec_->owner(dec_->block_of(s.x)) != rank_) continue;
@@ -281,7 +312,7 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
       p_.add_local(s.x, s.v, s.omega, r, mass, inertia, id, s.material);
       records.offset.push_back(records.offset.back());
     }
-    pending_add_.clear();
+    std::vector<ParticleSeed>().swap(pending_add_);  // release the memory, not just the contents
   }
   {
     ScopedTimer t(times_.comm);
@@ -422,20 +453,34 @@ void Simulation::compute_forces() {
     if (dimension_ == 2)
       for (std::size_t i = 0; i < p_.n_local; ++i) p_.force[i][2] = 0;
   }
+  // The contact kernels are compiled per feature set, so that a case without rolling resistance or
+  // liquid bridges runs a loop without their branches (bitwise the same forces either way).
+  if (rolling_ && bridging_)
+    forces_with<contact::Features{true, true}>();
+  else if (rolling_)
+    forces_with<contact::Features{true, false}>();
+  else if (bridging_)
+    forces_with<contact::Features{false, true}>();
+  else
+    forces_with<contact::Features{false, false}>();
+}
+
+template <contact::Features F>
+void Simulation::forces_with() {
   {
     ScopedTimer t(times_.pairs);
     if (config_.deterministic)
-      pair_forces<true>();
+      pair_forces<true, F>();
     else
-      pair_forces<false>();
+      pair_forces<false, F>();
   }
   {
     ScopedTimer t(times_.walls);
-    wall_forces();
+    wall_forces<F>();
   }
 }
 
-template <bool Deterministic>
+template <bool Deterministic, contact::Features F>
 void Simulation::pair_forces() {
   const double dt = limits_.chosen;
   const std::size_t n_local = p_.n_local;
@@ -460,7 +505,7 @@ void Simulation::pair_forces() {
         hist = contact::ContactHistory{};
         // Apart: only a liquid bridge (gap below bridge_range x R_eq) acts; evaluate() gives its pull.
         bool bridged = false;
-        if (bridging_) {
+        if (F.bridge) {
           const double reach = rsum + law(p_.material[a], p_.material[b]).bridge_range * (ra * rb / rsum);
           bridged = r2 < reach * reach;
         }
@@ -486,7 +531,7 @@ void Simulation::pair_forces() {
       g.v_rel = p_.v[a] - p_.v[b];
       g.omega_i = p_.omega[a];
       g.omega_j = p_.omega[b];
-      const auto res = contact::evaluate(law(p_.material[a], p_.material[b]), g, hist, dt);
+      const auto res = contact::evaluate_with<F>(law(p_.material[a], p_.material[b]), g, hist, dt);
       if constexpr (Deterministic) {
         pair_force_[static_cast<std::size_t>(k)] = res.force_i;
         pair_torque_i_[static_cast<std::size_t>(k)] = res.torque_i;
@@ -516,6 +561,7 @@ void Simulation::pair_forces() {
   }
 }
 
+template <contact::Features F>
 void Simulation::wall_forces() {
   const double dt = limits_.chosen;
   const auto& walls = walls_.walls();
@@ -566,7 +612,7 @@ void Simulation::wall_forces() {
       g.v_rel = p_.v[i] - wall.velocity;
       g.omega_i = p_.omega[i];
       g.omega_j = Vec3::Zero();
-      const auto res = contact::evaluate(pw_law, g, hist, dt);
+      const auto res = contact::evaluate_with<F>(pw_law, g, hist, dt);
       p_.force[i] += res.force_i;
       p_.torque[i] += res.torque_i;
     }

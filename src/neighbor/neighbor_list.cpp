@@ -13,19 +13,24 @@ const ContactHistory* HistoryRecords::find(Index owner, GlobalId key) const {
 }
 
 void HistoryRecords::permute(const std::vector<Index>& order) {
-  HistoryRecords out;
-  out.offset.assign(order.size() + 1, 0);
-  out.partner_key.reserve(partner_key.size());
-  out.history.reserve(history.size());
-  for (std::size_t k = 0; k < order.size(); ++k) {
-    const Index old = order[k];
-    for (Index r = offset[old]; r < offset[old + 1]; ++r) {
-      out.partner_key.push_back(partner_key[r]);
-      out.history.push_back(history[r]);
-    }
-    out.offset[k + 1] = static_cast<Index>(out.partner_key.size());
+  // One array at a time, so that at most one array is held twice (not the whole record set). The
+  // result holds only the records of the kept owners (migrate() appends received ones after them).
+  std::vector<Index> out_offset(order.size() + 1, 0);
+  for (std::size_t k = 0; k < order.size(); ++k) out_offset[k + 1] = out_offset[k] + static_cast<Index>(count(order[k]));
+  {
+    std::vector<GlobalId> out(static_cast<std::size_t>(out_offset.back()));
+    for (std::size_t k = 0; k < order.size(); ++k)
+      std::copy(partner_key.begin() + offset[order[k]], partner_key.begin() + offset[order[k] + 1],
+                out.begin() + out_offset[k]);
+    partner_key.swap(out);
   }
-  *this = std::move(out);
+  {
+    std::vector<ContactHistory> out(static_cast<std::size_t>(out_offset.back()));
+    for (std::size_t k = 0; k < order.size(); ++k)
+      std::copy(history.begin() + offset[order[k]], history.begin() + offset[order[k] + 1], out.begin() + out_offset[k]);
+    history.swap(out);
+  }
+  offset.swap(out_offset);
 }
 
 namespace {
@@ -108,11 +113,15 @@ int CellGrid::cell_of(const Vec3& x) const {
 }
 
 void CellGrid::bin(const std::vector<Vec3>& positions, std::size_t count) {
+  bin(positions, nullptr, count);
+}
+
+void CellGrid::bin(const std::vector<Vec3>& positions, const std::vector<Vec3>* shift, std::size_t count) {
   const std::size_t cells = static_cast<std::size_t>(n[0]) * n[1] * n[2];
   start.assign(cells + 1, 0);
   std::vector<int> cell(count);
   for (std::size_t i = 0; i < count; ++i) {
-    cell[i] = cell_of(positions[i]);
+    cell[i] = cell_of(shift ? Vec3(positions[i] + (*shift)[i]) : positions[i]);
     ++start[static_cast<std::size_t>(cell[i]) + 1];
   }
   for (std::size_t c = 0; c < cells; ++c) start[c + 1] += start[c];
@@ -125,14 +134,15 @@ BuildStats build_lists(const ParticleStore& p, int dimension, double skin, doubl
                        const geometry::WallSet& walls, double time, const HistoryRecords& records, CellGrid& grid,
                        PairList& pairs, WallList& wall_list) {
   const std::size_t n_local = p.n_local, n_all = p.size();
-  // Positions of images: owner position plus periodic shift.
-  std::vector<Vec3> pos(n_all);
+  // Positions of images: owner position plus periodic shift, formed where needed (no copy of all
+  // positions: at a million particles that is 24 MB held through the build).
+  const auto pos = [&p](std::size_t i) -> Vec3 { return p.x[i] + p.image_shift[i]; };
   Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
   double r_max = 0;
   for (std::size_t i = 0; i < n_all; ++i) {
-    pos[i] = p.x[i] + p.image_shift[i];
-    lo = lo.cwiseMin(pos[i]);
-    hi = hi.cwiseMax(pos[i]);
+    const Vec3 xi = pos(i);
+    lo = lo.cwiseMin(xi);
+    hi = hi.cwiseMax(xi);
     r_max = std::max(r_max, p.radius[i]);
   }
   pairs.offset.assign(n_local + 1, 0);
@@ -142,10 +152,10 @@ BuildStats build_lists(const ParticleStore& p, int dimension, double skin, doubl
   if (n_all > 0) {
     const double cutoff = 2 * r_max + range + skin;
     grid.setup(lo, hi + Vec3::Constant(1e-12), cutoff, dimension);
-    grid.bin(pos, n_all);
+    grid.bin(p.x, &p.image_shift, n_all);
     const int zr = dimension == 2 ? 0 : 1;
     for (std::size_t i = 0; i < n_local; ++i) {
-      const Vec3& xi = pos[i];
+      const Vec3 xi = pos(i);
       int ci[3];
       for (int d = 0; d < 3; ++d)
         ci[d] = std::clamp(static_cast<int>(std::floor((xi[d] - grid.lo[d]) * grid.inv_size[d])), 0, grid.n[d] - 1);
@@ -164,7 +174,7 @@ BuildStats build_lists(const ParticleStore& p, int dimension, double skin, doubl
               const auto j = static_cast<std::size_t>(grid.items[s]);
               if (j < n_local && j <= i) continue;
               const double reach = p.radius[i] + p.radius[j] + range + skin;
-              if ((pos[j] - xi).squaredNorm() < reach * reach) pairs.partner.push_back(static_cast<Index>(j));
+              if ((pos(j) - xi).squaredNorm() < reach * reach) pairs.partner.push_back(static_cast<Index>(j));
             }
           }
         }
@@ -173,7 +183,9 @@ BuildStats build_lists(const ParticleStore& p, int dimension, double skin, doubl
       std::sort(pairs.partner.begin() + static_cast<std::ptrdiff_t>(first), pairs.partner.end());
       pairs.offset[i + 1] = static_cast<Index>(pairs.partner.size());
     }
+    pairs.partner.shrink_to_fit();  // drop the slack of growing by push_back
     pairs.history.resize(pairs.partner.size());
+    pairs.history.shrink_to_fit();
     const bool have_records = records.offset.size() == n_local + 1;
     if (have_records)
       for (std::size_t i = 0; i < n_local; ++i)

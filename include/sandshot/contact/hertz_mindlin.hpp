@@ -140,14 +140,33 @@ inline double bridge_force(double pulloff, double gap, double rupture_gap) {
   return gap <= 0.0 ? pulloff : pulloff * (1.0 - gap / rupture_gap);
 }
 
+// Which optional parts of the law a caller's laws can need, so that a hot loop can be compiled
+// without the branches of features no law uses. A kernel instantiated with a feature still tests the
+// law's own coefficient (a law with rolling_friction = 0 in a Rolling kernel skips rolling), so every
+// instantiation gives the same, bitwise identical, result for every law whose features it includes.
+struct Features {
+  bool rolling = true;  // some law has rolling_friction > 0
+  bool bridge = true;   // some law has bridge_range > 0
+};
+
+#if defined(__GNUC__)
+#define SANDSHOT_ALWAYS_INLINE [[gnu::always_inline]] inline
+#else
+#define SANDSHOT_ALWAYS_INLINE inline
+#endif
+
 // The force function. history is updated in place (incremental spring, rotated into the current
 // tangent plane, rescaled on Coulomb slip). Contacts with overlap <= 0 reset history and give 0, except
 // a bridging law's pure normal attraction -bridge_force n within the rupture gap (no friction, no torque).
-inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactHistory& history, double dt) {
+// evaluate_with<F> is the same law, inlined into the caller and without the parts F excludes; it is
+// valid only for laws whose features F includes (evaluate() is evaluate_with<Features{}>).
+template <Features F>
+SANDSHOT_ALWAYS_INLINE ContactForce evaluate_with(const PairLaw& law, const PairGeometry& g, ContactHistory& history,
+                                                  double dt) {
   ContactForce out;
   if (g.overlap <= 0.0) {
     history = ContactHistory{};
-    if (law.bridge_range > 0.0)
+    if (F.bridge && law.bridge_range > 0.0)
       out.force_i = -bridge_force(law.pulloff_per_radius * g.r_min, -g.overlap, law.bridge_range * g.r_eq) * g.normal;
     return out;
   }
@@ -193,7 +212,7 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
   out.torque_j = -g.radius_j * n_cross_ft;
   out.normal_elastic = hertz;
 
-  if (law.rolling_friction > 0.0) {
+  if (F.rolling && law.rolling_friction > 0.0) {
     // Rolling: torque opposing the rolling part of omega_i - omega_j (no twisting), capped at the
     // constant torque mu_r R_eq |F|. Below the cap an elastic spring-dashpot (Ai et al. 2011,
     // k_r = 2.25 mu_r^2 R_eq^2 dF/ddelta) holds the contact, so resting contacts neither creep nor
@@ -217,6 +236,10 @@ inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactH
     out.torque_j -= m_roll;
   }
   return out;
+}
+
+inline ContactForce evaluate(const PairLaw& law, const PairGeometry& g, ContactHistory& history, double dt) {
+  return evaluate_with<Features{}>(law, g, history, dt);
 }
 
 }  // namespace sandshot::contact

@@ -88,6 +88,7 @@ class Simulation {
   // Add particles (all ranks call it with the same list; each keeps those in its blocks), at the
   // next rebuild, which this forces. Ids continue from the largest id so far. Returns the count.
   std::size_t add_particles(const std::vector<ParticleSeed>& seeds);
+  std::size_t add_particles(std::vector<ParticleSeed>&& seeds);  // the same, taking the buffer over
   // Remove local particles for which remove(i) is true (at the next rebuild, which this forces);
   // counted as removed, not lost. Returns the local count.
   std::size_t remove_particles(const std::function<bool(std::size_t)>& remove);
@@ -130,13 +131,17 @@ class Simulation {
 
  private:
   void setup_laws();
+  void check_seeds(const std::vector<ParticleSeed>& seeds) const;
   void setup_common(const std::vector<ParticleSeed>& seeds);
   void rebuild(const neighbor::HistoryRecords* restored = nullptr);
   void maybe_rebalance();
   void compute_forces();
-  template <bool Deterministic>
+  template <bool Deterministic, contact::Features F>
   void pair_forces();
+  template <contact::Features F>
   void wall_forces();
+  template <contact::Features F>
+  void forces_with();
   void kick(double half_dt);
   bool rebuild_due();
 
@@ -171,6 +176,7 @@ class Simulation {
   std::vector<Hook> hooks_;
   std::vector<BodyForce> body_forces_;
   bool bridging_ = false;  // some law attracts beyond contact
+  bool rolling_ = false;   // some law has rolling resistance
   std::vector<ParticleSeed> pending_add_;  // inserted at the next rebuild
   std::vector<char> pending_remove_;              // per local particle, applied at the next rebuild
   double r_max_ = 0;                              // largest radius the neighbour cutoff allows

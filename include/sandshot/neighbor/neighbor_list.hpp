@@ -61,6 +61,8 @@ struct CellGrid {
   void setup(const Vec3& lo, const Vec3& hi, double cell_size, int dimension);
   int cell_of(const Vec3& x) const;
   void bin(const std::vector<Vec3>& positions, std::size_t count);
+  // The same for positions[i] + (*shift)[i] (periodic images), without forming a copy.
+  void bin(const std::vector<Vec3>& positions, const std::vector<Vec3>* shift, std::size_t count);
 };
 
 struct BuildStats {
