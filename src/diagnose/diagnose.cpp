@@ -378,7 +378,6 @@ struct EffectResult {
   const EffectSpec* spec = nullptr;
   ResponseSurface surface;
   EffectFit fit;
-  double first_theta = kNaN;  // the surrogate's value before the verification runs refined it
   bool verified = false;
   std::vector<Gap> verified_after;
   double verified_chi2_cal = kNaN, verified_chi2_held = kNaN;
@@ -602,7 +601,6 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     auto& r = er[order[v]];
     r.verified = true;
     r.verified_after = verified_gaps(std::max(3, o.repeats));
-    r.first_theta = r.fit.theta;
     r.verified_chi2_cal = chi2_of(r.verified_after, cal, &r.verified_dof_cal);
     r.verified_chi2_held = chi2_of(r.verified_after, held, &r.verified_dof_held);
   }
@@ -683,7 +681,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
         << ", \"unit\": " << jstr(r.spec->unit) << ", \"prior\": [" << num(r.spec->lo) << ", " << num(r.spec->hi)
         << "], \"off\": " << num(r.spec->off) << ", \"design\": [";
       for (std::size_t p = 0; p < thetas[e].size(); ++p) j << (p ? ", " : "") << num(thetas[e][p]);
-      j << "], \"fitted_first\": " << num(r.first_theta) << ", \"fitted\": " << num(r.fit.theta) << ", \"sigma\": " << num(r.fit.sigma) << ", \"at_prior_edge\": "
+      j << "], \"fitted\": " << num(r.fit.theta) << ", \"sigma\": " << num(r.fit.sigma) << ", \"at_prior_edge\": "
         << (r.fit.at_prior_edge ? "true" : "false") << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
         << ", \"chi2_held\": " << num(r.fit.chi2_held) << "}, \"verified\": " << (r.verified ? "true" : "false");
       const double ch = r.verified ? r.verified_chi2_held : r.fit.chi2_held;
