@@ -106,6 +106,15 @@ std::vector<Gap> gaps(const std::vector<Component>& comps, const EnsembleStats& 
   return out;
 }
 
+std::vector<double> noise_floor(const std::vector<double>& pooled_sd, const EnsembleStats& sim) {
+  std::vector<double> f(sim.sd.size(), 0.0);
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const double p = i < pooled_sd.size() ? pooled_sd[i] : 0.0, sd = std::isfinite(sim.sd[i]) ? sim.sd[i] : 0.0;
+    if (p > sd) f[i] = std::sqrt((p * p - sd * sd) / std::max(1, sim.n[i]));
+  }
+  return f;
+}
+
 double chi2_of(const std::vector<Gap>& g, const std::vector<char>& mask, int* dof) {
   double chi2 = 0;
   int n = 0;
@@ -325,7 +334,7 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
   if (no_held) {
     std::vector<const Candidate*> closing;
     for (const auto& c : candidates)
-      if (c.parameters == 1 && chi2_before - c.chi2_cal >= min_improvement &&
+      if (c.parameters == 1 && !c.at_prior_edge && chi2_before - c.chi2_cal >= min_improvement &&
           chi2_survival(c.chi2_cal, std::max(1, c.dof_cal)) >= alpha)
         closing.push_back(&c);
     std::string names;
@@ -348,7 +357,7 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
   for (int parameters : {1, 2}) {
     const Candidate* best = nullptr;
     for (const auto& c : candidates) {
-      if ((c.parameters == 1) != (parameters == 1)) continue;
+      if ((c.parameters == 1) != (parameters == 1) || c.at_prior_edge) continue;
       const bool improves = chi2_held_before - c.chi2_held >= min_improvement;
       // The held-out gap within noise decides; the calibration chi2 of a few re-runs is too noisy to veto
       // (it is reported as p_after).
@@ -370,7 +379,7 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
     v.effect = best_partial->name;
     v.p_after = p_total(*best_partial);
   }
-  v.reason = "no effect or pair of the catalogue brings the held-out gap within noise" +
+  v.reason = "no effect or pair of the catalogue brings the held-out gap within noise at a value inside its prior" +
              (best_partial ? " (best: " + best_partial->name + ", held-out chi2 " + std::to_string(chi2_held_before) + " -> " +
                                  std::to_string(best_partial->chi2_held) + ")"
                            : std::string());

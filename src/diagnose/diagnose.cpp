@@ -521,11 +521,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
       for (std::size_t p = 0; p < t.size(); ++p, at += static_cast<std::size_t>(o.repeats)) pool(at, static_cast<std::size_t>(o.repeats));
     for (std::size_t i = 0; i < comps.size(); ++i) pooled[i] = dof[i] > 0 ? std::sqrt(ss[i] / dof[i]) : 0.0;
   }
-  std::vector<double> floor(comps.size());
-  for (std::size_t i = 0; i < comps.size(); ++i) {
-    const double n = std::max(1, base.n[i]);
-    floor[i] = pooled[i] > base.sd[i] ? std::sqrt((pooled[i] * pooled[i] - base.sd[i] * base.sd[i]) / n) : 0.0;
-  }
+  const std::vector<double> floor = noise_floor(pooled, base);
   const std::vector<Gap> before = gaps(comps, base, floor);
   int dof_before = 0, dof_held_before = 0;
   const double chi2_before = chi2_of(before, {}, &dof_before);
@@ -567,7 +563,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   if (gap_significant)
     for (std::size_t v = 0; v < n_verify; ++v) {
       const auto& r = er[order[v]];
-      for (int k = 0; k < std::max(3, o.repeats); ++k)
+      for (int k = 0; k < o.ensemble; ++k)
         for (const auto& q : add(r.spec->name + "/fit_seed" + std::to_string(k), effect_sets(*r.spec, r.fit.theta), k,
                                  r.spec->name + " fitted " + num(r.fit.theta) + " seed " + std::to_string(k)))
           vreq.push_back(q);
@@ -584,7 +580,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     have_pair = true;
     auto sets = effect_sets(*a.spec, pair.theta_a);
     for (const auto& s : effect_sets(*b.spec, pair.theta_b)) sets.push_back(s);
-    for (int k = 0; k < std::max(3, o.repeats); ++k)
+    for (int k = 0; k < o.ensemble; ++k)
       for (const auto& q : add("pair/fit_seed" + std::to_string(k), sets, k, pair_name + " fitted seed " + std::to_string(k)))
         vreq.push_back(q);
   }
@@ -594,13 +590,14 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   const auto verified_gaps = [&](int count) {
     std::vector<std::vector<double>> runs;
     for (int k = 0; k < count; ++k) runs.push_back(logical(vres, vat++));
-    return gaps(comps, ensemble_stats(runs), floor);
+    const auto st = ensemble_stats(runs);
+    return gaps(comps, st, noise_floor(pooled, st));
   };
   std::vector<Candidate> candidates;
   for (std::size_t v = 0; v < n_verify && gap_significant; ++v) {
     auto& r = er[order[v]];
     r.verified = true;
-    r.verified_after = verified_gaps(std::max(3, o.repeats));
+    r.verified_after = verified_gaps(o.ensemble);
     r.verified_chi2_cal = chi2_of(r.verified_after, cal, &r.verified_dof_cal);
     r.verified_chi2_held = chi2_of(r.verified_after, held, &r.verified_dof_held);
   }
@@ -608,7 +605,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   double pair_chi2_cal = kNaN, pair_chi2_held = kNaN;
   int pair_dof_cal = 0, pair_dof_held = 0;
   if (have_pair) {
-    pair_after = verified_gaps(std::max(3, o.repeats));
+    pair_after = verified_gaps(o.ensemble);
     pair_chi2_cal = chi2_of(pair_after, cal, &pair_dof_cal);
     pair_chi2_held = chi2_of(pair_after, held, &pair_dof_held);
   }
@@ -621,6 +618,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     c.chi2_held = r.verified ? r.verified_chi2_held : r.fit.chi2_held;
     c.dof_cal = r.verified ? r.verified_dof_cal : r.fit.dof_cal;
     c.dof_held = r.verified ? r.verified_dof_held : r.fit.dof_held;
+    c.at_prior_edge = r.fit.at_prior_edge;
     // A candidate that was not re-run cannot be named: its surrogate numbers only rank it.
     if (!r.verified && gap_significant) {
       c.chi2_held = std::max(c.chi2_held, chi2_held_before);
@@ -628,7 +626,11 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     }
     candidates.push_back(c);
   }
-  if (have_pair) candidates.push_back(Candidate{pair_name, 2, pair_chi2_cal, pair_chi2_held, pair_dof_cal, pair_dof_held});
+  if (have_pair) {
+    const auto edge = [](double t, const EffectSpec& e) { return t <= e.lo || t >= e.hi; };
+    candidates.push_back(Candidate{pair_name, 2, pair_chi2_cal, pair_chi2_held, pair_dof_cal, pair_dof_held,
+                                   edge(pair.theta_a, *er[order[0]].spec) || edge(pair.theta_b, *er[order[1]].spec)});
+  }
   const Verdict verdict = decide(chi2_before, dof_before, chi2_held_before, candidates, o.alpha);
   say(comm, "verdict: " + verdict.kind + (verdict.effect.empty() ? "" : " (" + verdict.effect + ")") + ": " + verdict.reason);
 

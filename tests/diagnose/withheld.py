@@ -9,9 +9,10 @@ significant gap') and an out-of-catalogue case (a change no effect represents: v
 
 A hit: the verdict names the withheld effect, the fitted parameter is within two of its reported
 standard deviations of the truth, and the held-out gap after is within noise (p >= alpha). Parameters are
-drawn uniformly from the part of the prior beyond 30 % of its span from "off": closer to off an effect
-is smaller than the simulation noise of these small cases, and "no significant gap" is then the right
-answer (the null case tests that). Writes WORK/withheld.json and prints a table; exits 1 when the hit
+drawn uniformly from 30 % to 90 % of the prior's span from "off": closer to off an effect is smaller
+than the simulation noise of these small cases, and "no significant gap" is then the right answer (the
+null case tests that); at the far end a fit lands on the prior's edge about half the time, and the
+diagnosis refuses edge fits (cases/README.md "Diagnosis", verdict rule (c)). Writes WORK/withheld.json and prints a table; exits 1 when the hit
 rate is below --min-hit-rate or a null / out-of-catalogue case gets the wrong verdict.
 """
 import argparse
@@ -64,8 +65,7 @@ def main():
         p = cat[e]["parameter"]
         lo, hi, off = float(p["prior"][0]), float(p["prior"][1]), float(p["baseline"])
         far = hi if abs(hi - off) >= abs(off - lo) else lo
-        start = off + 0.3 * (far - off)
-        theta = start + rng.random() * (far - start)
+        theta = off + (0.3 + 0.6 * rng.random()) * (far - off)
         sets = [s.replace("{value}", f"{theta:.6g}") for s in cat[e]["set"]]
         plan.append(("withheld", e, theta, sets))
     if a.null:

@@ -170,6 +170,22 @@ TEST(DiagnoseStats, VerdictNamesTheEffectOnlyWhenItBringsTheGapWithinNoise) {
   EXPECT_EQ(decide(40, 1, 0, one).kind, "explained, not validated");
   const std::vector<Candidate> two = {{"a", 1, 0.1, 0, 1, 0}, {"b", 1, 0.5, 0, 1, 0}};
   EXPECT_EQ(decide(40, 1, 0, two).kind, "under-determined");
+  // A fit at an end of its prior is never named, however well it scores: the next candidate is.
+  std::vector<Candidate> edge = c;
+  edge[0].at_prior_edge = true;
+  EXPECT_EQ(decide(150, 20, 80, edge).effect, "drag+psd");
+  edge[2].at_prior_edge = true;
+  EXPECT_EQ(decide(150, 20, 80, edge).kind, "not explained by the catalogue");
+}
+
+TEST(DiagnoseStats, NoiseFloorRaisesEachEnsembleToThePooledSd) {
+  // Two runs with sd 1 against a pooled sd of 3: the mean's variance becomes 3^2 / 2 = 1^2/2 + floor^2.
+  const EnsembleStats st = ensemble_stats({{1.0, 5.0}, {1.0 + std::sqrt(2.0), 5.0 + 4 * std::sqrt(2.0)}});
+  ASSERT_NEAR(st.sd[0], 1.0, 1e-12);
+  ASSERT_NEAR(st.sd[1], 4.0, 1e-12);
+  const auto f = noise_floor({3.0, 3.0}, st);
+  EXPECT_NEAR(f[0] * f[0] + st.sd[0] * st.sd[0] / 2, 9.0 / 2, 1e-12);
+  EXPECT_EQ(f[1], 0.0);  // its own sd is larger than the pooled one: no floor
 }
 
 TEST(DiagnoseObservations, LoadsProfilesSeriesAndRejectsBadInput) {

@@ -29,6 +29,10 @@ struct Gap {
 // `sd_floor`: a per-component lower bound on the ensemble sd (the probe's resolution; an ensemble of
 // a few seeds can agree by chance, which would make sigma too small).
 std::vector<Gap> gaps(const std::vector<Component>& comps, const EnsembleStats& sim, const std::vector<double>& sd_floor);
+// The floor that raises an ensemble's sd to the pooled run-to-run sd where it is smaller, expressed as
+// the extra sigma of its mean: sqrt((pooled^2 - sd^2) / n), else 0. Every ensemble compared with another
+// gets its own floor, so that both are judged with the same noise.
+std::vector<double> noise_floor(const std::vector<double>& pooled_sd, const EnsembleStats& sim);
 double chi2_of(const std::vector<Gap>& g, const std::vector<char>& mask, int* dof = nullptr);
 
 // A quadratic response surface per component over one effect parameter theta:
@@ -83,8 +87,11 @@ double rms_z(const std::vector<Gap>& g, const std::vector<char>& mask);
 struct Candidate {
   std::string name;                 // "air_drag" or "air_drag+wall_cohesion"
   int parameters = 1;
-  double chi2_cal = 0, chi2_held = 0;   // after the fit
+  double chi2_cal = 0, chi2_held = 0;   // after the fit, from as many runs (the same seeds) as the base
   int dof_cal = 0, dof_held = 0;
+  // Fitted at an end of a prior: at "off" it is the base model, at the far end the data ask for more
+  // than the prior allows (which the prior calls unphysical). Such a candidate is never named.
+  bool at_prior_edge = false;
 };
 struct Verdict {
   // "no significant gap" | "explained" | "not explained by the catalogue"; without held-out observations
