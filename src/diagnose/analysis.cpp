@@ -106,6 +106,36 @@ std::vector<Gap> gaps(const std::vector<Component>& comps, const EnsembleStats& 
   return out;
 }
 
+double chi2_critical(double alpha, int dof) {
+  double lo = 0, hi = std::max(10.0, 10.0 * dof);
+  while (chi2_survival(hi, dof) > alpha) hi *= 2;
+  for (int k = 0; k < 200 && hi - lo > 1e-10 * hi; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (chi2_survival(mid, dof) > alpha ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+double detection_limit(const ResponseSurface& rs, double off, const std::vector<Gap>& before, double alpha) {
+  int dof = 0;
+  for (std::size_t i = 0; i < before.size(); ++i) dof += before[i].valid ? 1 : 0;
+  if (dof == 0) return kNaN;
+  const double needed = chi2_critical(alpha, dof) - dof;
+  const double far = std::abs(rs.hi - off) >= std::abs(off - rs.lo) ? rs.hi : rs.lo;
+  constexpr int kSteps = 400;
+  for (int k = 1; k <= kSteps; ++k) {
+    const double theta = off + (far - off) * k / kSteps;
+    double lambda = 0;
+    for (std::size_t i = 0; i < before.size(); ++i) {
+      if (!before[i].valid || i >= rs.usable.size() || !rs.usable[i]) continue;
+      const double d = (rs.mean(i, theta) - rs.mean(i, off)) / before[i].sigma;
+      lambda += d * d;
+    }
+    if (lambda >= needed) return theta;
+  }
+  return kNaN;
+}
+
 std::vector<double> noise_floor(const std::vector<double>& pooled_sd, const EnsembleStats& sim) {
   std::vector<double> f(sim.sd.size(), 0.0);
   for (std::size_t i = 0; i < f.size(); ++i) {

@@ -378,6 +378,7 @@ struct EffectResult {
   const EffectSpec* spec = nullptr;
   ResponseSurface surface;
   EffectFit fit;
+  double detection = 0;  // detection limit (NaN: not detectable within the prior)
   bool verified = false;
   std::vector<Gap> verified_after;
   double verified_chi2_cal = kNaN, verified_chi2_held = kNaN;
@@ -548,8 +549,9 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     r.spec = effects[e];
     r.surface = fit_response_surface(pts, effects[e]->lo, effects[e]->hi, comps.size());
     r.fit = fit_effect(r.surface, comps, cal, floor);
+    r.detection = detection_limit(r.surface, effects[e]->off, before, o.alpha);
     say(comm, effects[e]->name + ": " + effects[e]->parameter + " = " + num(r.fit.theta) + " +- " + num(r.fit.sigma) +
-                  " " + effects[e]->unit + "; held-out chi2 " + num(chi2_held_before) + " -> " + num(r.fit.chi2_held) + " (surrogate)");
+                  " " + effects[e]->unit + " (detection limit " + num(r.detection) + "); held-out chi2 " + num(chi2_held_before) + " -> " + num(r.fit.chi2_held) + " (surrogate)");
     er.push_back(std::move(r));
   }
 
@@ -684,7 +686,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
         << "], \"off\": " << num(r.spec->off) << ", \"design\": [";
       for (std::size_t p = 0; p < thetas[e].size(); ++p) j << (p ? ", " : "") << num(thetas[e][p]);
       j << "], \"fitted\": " << num(r.fit.theta) << ", \"sigma\": " << num(r.fit.sigma) << ", \"at_prior_edge\": "
-        << (r.fit.at_prior_edge ? "true" : "false") << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
+        << (r.fit.at_prior_edge ? "true" : "false") << ", \"detection_limit\": " << num(r.detection) << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
         << ", \"chi2_held\": " << num(r.fit.chi2_held) << "}, \"verified\": " << (r.verified ? "true" : "false");
       const double ch = r.verified ? r.verified_chi2_held : r.fit.chi2_held;
       const int dh = r.verified ? r.verified_dof_held : r.fit.dof_held;
@@ -720,19 +722,22 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     for (const auto& [z, name] : ranked) md << "| " << name << " | " << num(z) << " | " << by_region[name].second << " |\n";
     md << "\n| window | rms z | components |\n|---|---|---|\n";
     for (const auto& [k, v] : by_window) md << "| " << k << " | " << num(std::sqrt(v.first / v.second)) << " | " << v.second << " |\n";
-    md << "\n![gap map](gap_map.png)\n\n## Effects\n\n| effect | parameter | fitted | sigma | held-out chi2 before -> after | "
-          "held-out shrink | total shrink | verified |\n|---|---|---|---|---|---|---|---|\n";
+    md << "\n![gap map](gap_map.png)\n\n## Effects\n\nDetection limit: the parameter value nearest off at which data made "
+          "with the effect would on average show a significant gap against the base model with these uncertainties "
+          "(below it, 'no significant gap' is the right verdict).\n\n| effect | parameter | fitted | sigma | detection limit | "
+          "held-out chi2 before -> after | held-out shrink | total shrink | verified |\n|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : er) {
       const auto& after = r.verified ? r.verified_after : r.fit.after;
       md << "| " << r.spec->name << " | " << r.spec->parameter << " (" << r.spec->unit << ") | " << num(r.fit.theta)
-         << (r.fit.at_prior_edge ? " (prior edge)" : "") << " | " << num(r.fit.sigma) << " | " << num(chi2_held_before)
+         << (r.fit.at_prior_edge ? " (prior edge)" : "") << " | " << num(r.fit.sigma) << " | "
+         << (std::isfinite(r.detection) ? num(r.detection) : std::string("beyond the prior")) << " | " << num(chi2_held_before)
          << " -> " << num(r.verified ? r.verified_chi2_held : r.fit.chi2_held) << " | "
          << num(1 - rms_z(after, held) / rms_z(before, held)) << " | " << num(1 - rms_z(after, {}) / rms_z(before, {}))
          << " | " << (r.verified ? "re-run" : "surrogate") << " |\n";
     }
     if (have_pair)
       md << "| " << pair_name << " | both | " << num(pair.theta_a) << ", " << num(pair.theta_b) << " | " << num(pair.sigma_a)
-         << ", " << num(pair.sigma_b) << " | " << num(chi2_held_before) << " -> " << num(pair_chi2_held) << " | "
+         << ", " << num(pair.sigma_b) << " | - | " << num(chi2_held_before) << " -> " << num(pair_chi2_held) << " | "
          << num(1 - rms_z(pair_after, held) / rms_z(before, held)) << " | " << num(1 - rms_z(pair_after, {}) / rms_z(before, {}))
          << " | re-run |\n";
     md << "\n![observables before and after](observables.png)\n\n## Components (base model)\n\n"

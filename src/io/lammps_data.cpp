@@ -1,6 +1,8 @@
-// Hand-rolled reader for LAMMPS sphere data files: the whole file is read into one buffer and parsed
-// in place with std::from_chars (no streams, no per-line allocations), so the 256k-particle bed
-// (45 MB) reads in a fraction of a second. See the header for the accepted format.
+// Hand-rolled reader for LAMMPS sphere data files: the file is read in 1 MiB chunks and parsed in
+// place with std::from_chars (no streams, no per-line allocations), so the 256k-particle bed (45 MB)
+// reads in a fraction of a second. Chunks, not the whole file: every rank reads the file, and a
+// 2M-particle file (364 MB, 177 B/particle) held whole on each rank was the peak of a 2-rank setup.
+// See the header for the accepted format.
 #include <sandshot/io/lammps_data.hpp>
 
 #include <algorithm>
@@ -58,21 +60,28 @@ bool starts_numeric(std::string_view s) {
 
 class Reader {
  public:
-  Reader(std::string path, std::string text) : path_(std::move(path)), text_(std::move(text)) {}
+  explicit Reader(std::string path) : path_(std::move(path)), file_(std::fopen(path_.c_str(), "rb")) {
+    if (!file_) throw std::runtime_error(path_ + ": cannot open: " + std::strerror(errno));
+  }
+  ~Reader() { std::fclose(file_); }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
 
   [[noreturn]] void fail(const std::string& reason) const {
     throw std::runtime_error(path_ + ": line " + std::to_string(line_no_) + ": " + reason);
   }
   [[noreturn]] void fail_file(const std::string& reason) const { throw std::runtime_error(path_ + ": " + reason); }
 
-  // Advances to the next line; false at end of file. line() is the stripped content.
+  // Advances to the next line; false at end of file. line() is the stripped content, valid until the
+  // next call (it points into the chunk buffer).
   bool next_line() {
-    if (pos_ >= text_.size()) return false;
-    const char* begin = text_.data() + pos_;
-    const void* nl = std::memchr(begin, '\n', text_.size() - pos_);
-    const std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - begin) : text_.size() - pos_;
+    const void* nl = nullptr;
+    while ((nl = std::memchr(buf_.data() + pos_, '\n', buf_.size() - pos_)) == nullptr && !eof_) refill();
+    if (pos_ >= buf_.size() && eof_) return false;
+    const char* begin = buf_.data() + pos_;
+    const std::size_t len = nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - begin) : buf_.size() - pos_;
     line_ = strip(std::string_view(begin, len));
-    pos_ += len + 1;
+    pos_ = std::min(buf_.size(), pos_ + len + 1);
     ++line_no_;
     return true;
   }
@@ -105,9 +114,26 @@ class Reader {
   template <class Handle>
   void read_records(std::string_view section, long count, Handle handle);
 
+  // Keeps the unread tail of the buffer and appends the next chunk (a line longer than a chunk grows it).
+  void refill() {
+    buf_.erase(0, pos_);
+    pos_ = 0;
+    const std::size_t old = buf_.size();
+    buf_.resize(old + kChunk);
+    const std::size_t got = std::fread(buf_.data() + old, 1, kChunk, file_);
+    buf_.resize(old + got);
+    if (got < kChunk) {
+      if (std::ferror(file_)) fail_file("read error");
+      eof_ = true;
+    }
+  }
+
+  static constexpr std::size_t kChunk = std::size_t{1} << 20;
   std::string path_;
-  std::string text_;
+  std::FILE* file_;
+  std::string buf_;
   std::size_t pos_ = 0;
+  bool eof_ = false;
   std::string_view line_;
   long line_no_ = 0;
   bool pending_ = false;  // line_ holds a section keyword not yet processed
@@ -310,28 +336,10 @@ LammpsData Reader::read() {
   return std::move(data_);
 }
 
-std::string slurp(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw std::runtime_error(path + ": cannot open: " + std::strerror(errno));
-  std::string text;
-  char chunk[1 << 16];
-  if (std::fseek(f, 0, SEEK_END) == 0) {
-    const long size = std::ftell(f);
-    if (size > 0) text.reserve(static_cast<std::size_t>(size));
-    std::rewind(f);
-  }
-  std::size_t got = 0;
-  while ((got = std::fread(chunk, 1, sizeof chunk, f)) > 0) text.append(chunk, got);
-  const bool bad = std::ferror(f) != 0;
-  std::fclose(f);
-  if (bad) throw std::runtime_error(path + ": read error");
-  return text;
-}
-
 }  // namespace
 
 LammpsData read_lammps_data(const std::string& path) {
-  Reader reader(path, slurp(path));
+  Reader reader(path);
   return reader.read();
 }
 

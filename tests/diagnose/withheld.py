@@ -5,10 +5,18 @@ run `sandshot diagnose` without saying which, and score it. Also a null case (no
 significant gap') and an out-of-catalogue case (a change no effect represents: verdict 'not explained').
 
     withheld.py --bin SANDSHOT --case CASE --catalogue EFFECTS --work DIR [--cases N] [--seed S]
-                [--null] [--out-of-catalogue SET] [--effects A,B,C] [--min-hit-rate 0.8] [--np 2]
+                [--null] [--out-of-catalogue SET] [--effects A,B,C] [--withhold A,B] [--min-hit-rate 0.8]
+                [--min-detectable K] [--np 2]
 
-A hit: the verdict names the withheld effect, the fitted parameter is within two of its reported
-standard deviations of the truth, and the held-out gap after is within noise (p >= alpha). Parameters are
+The truth cycles over --withhold (default: the diagnosed effects, --effects or the whole catalogue).
+A case is *detectable* when the truth lies beyond the detection limit the diagnosis reports for that
+effect (cases/README.md "Diagnosis": where data made with it would on average show a significant gap).
+A hit: for a detectable case, the verdict names the withheld effect, the fitted parameter is within
+two of its reported standard deviations of the truth, and the held-out gap after is within noise
+(p >= alpha); for an undetectable one, the verdict is "no significant gap" (or such a correct naming).
+Naming a wrong effect is a miss either way. The strict rate (detectable cases named) is reported too,
+and the check fails with fewer than --min-detectable detectable cases (a check of undetectable cases
+only could not fail). Parameters are
 drawn uniformly from 30 % to 90 % of the prior's span from "off": closer to off an effect is smaller
 than the simulation noise of these small cases, and "no significant gap" is then the right answer (the
 null case tests that); at the far end a fit lands on the prior's edge about half the time, and the
@@ -43,6 +51,8 @@ def main():
     ap.add_argument("--cases", type=int, default=1)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--effects", default="")
+    ap.add_argument("--withhold", default="", help="effects to draw the truth from (default: those diagnosed)")
+    ap.add_argument("--min-detectable", type=int, default=1)
     ap.add_argument("--null", action="store_true")
     ap.add_argument("--out-of-catalogue", default="", help="a --set that no effect represents")
     ap.add_argument("--min-hit-rate", type=float, default=0.8)
@@ -56,6 +66,11 @@ def main():
     with open(a.catalogue) as f:
         cat = yaml.safe_load(f)["effects"]
     names = [n for n in cat if not a.effects or n in a.effects.split(",")]
+    if a.withhold:
+        unknown = [n for n in a.withhold.split(",") if n not in names]
+        if unknown:
+            sys.exit(f"withheld: --withhold names {unknown}, not among the diagnosed effects {names}")
+        names = a.withhold.split(",")
     rng = random.Random(a.seed)
     mpi = ["mpirun", "-np", str(a.np), "--oversubscribe"]
     runs = os.path.join(a.work, "runs")  # base and design runs are shared by every diagnosis
@@ -100,7 +115,11 @@ def main():
             r["named_ok"] = v["kind"] == "explained" and v["effect"] == e
             r["within_2sigma"] = abs(fit["fitted"] - theta) <= 2 * fit["sigma"]
             r["held_within_noise"] = fit["p_held"] is not None and fit["p_held"] >= d["settings"]["alpha"]
-            r["hit"] = r["named_ok"] and r["within_2sigma"] and r["held_within_noise"]
+            limit, off = fit.get("detection_limit"), float(fit["off"])
+            r["detection_limit"] = limit
+            r["detectable"] = limit is not None and abs(theta - off) >= abs(limit - off)
+            r["named_hit"] = r["named_ok"] and r["within_2sigma"] and r["held_within_noise"]
+            r["hit"] = r["named_hit"] or (not r["detectable"] and v["kind"] == "no significant gap")
         elif kind == "null":
             r["hit"] = v["kind"] == "no significant gap"
         else:
@@ -109,17 +128,24 @@ def main():
         print(json.dumps(r), flush=True)
     withheld = [r for r in results if r["kind"] == "withheld"]
     rate = sum(r["hit"] for r in withheld) / len(withheld) if withheld else 1.0
-    summary = {"hit_rate": rate, "withheld_cases": len(withheld), "results": results}
+    detectable = [r for r in withheld if r["detectable"]]
+    strict = sum(r["named_hit"] for r in detectable) / len(detectable) if detectable else float("nan")
+    summary = {"hit_rate": rate, "withheld_cases": len(withheld), "detectable_cases": len(detectable),
+               "strict_hit_rate_detectable": strict, "results": results}
     with open(os.path.join(a.work, "withheld.json"), "w") as f:
         json.dump(summary, f, indent=1)
-    print(f"\n| case | truth | fitted +- sigma | verdict | hit |\n|---|---|---|---|---|")
+    print(f"\n| case | truth | detection limit | fitted +- sigma | verdict | hit |\n|---|---|---|---|---|---|")
     for r in results:
         fit = f"{r['fitted']:.4g} +- {r['sigma']:.2g}" if "fitted" in r else "-"
         truth = f"{r['effect']} = {r['truth']:.4g}" if r["truth"] is not None else r["kind"]
-        print(f"| {r['case']} | {truth} | {fit} | {r['verdict']} ({r['named']}) | {'yes' if r['hit'] else 'NO'} |")
-    print(f"\nwithheld-effect hit rate {rate:.2f} over {len(withheld)} cases")
+        lim = "-" if r["kind"] != "withheld" else ("beyond prior" if r["detection_limit"] is None else f"{r['detection_limit']:.4g}")
+        print(f"| {r['case']} | {truth} | {lim} | {fit} | {r['verdict']} ({r['named']}) | {'yes' if r['hit'] else 'NO'} |")
+    print(f"\nwithheld-effect hit rate {rate:.2f} over {len(withheld)} cases; {len(detectable)} detectable, "
+          f"of which {strict:.2f} named with the parameter within 2 sigma and the held-out gap within noise")
     bad = [r for r in results if r["kind"] != "withheld" and not r["hit"]]
-    if rate < a.min_hit_rate or bad:
+    if len(detectable) < a.min_detectable:
+        print(f"only {len(detectable)} detectable cases (--min-detectable {a.min_detectable})")
+    if rate < a.min_hit_rate or bad or len(detectable) < a.min_detectable:
         print("FAIL")
         return 1
     print("PASS")

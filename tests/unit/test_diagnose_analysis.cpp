@@ -178,6 +178,26 @@ TEST(DiagnoseStats, VerdictNamesTheEffectOnlyWhenItBringsTheGapWithinNoise) {
   EXPECT_EQ(decide(150, 20, 80, edge).kind, "not explained by the catalogue");
 }
 
+TEST(DiagnoseStats, ChiSquareCriticalInvertsTheSurvival) {
+  EXPECT_NEAR(chi2_critical(0.01, 1), 6.6349, 1e-3);   // tables
+  EXPECT_NEAR(chi2_critical(0.01, 17), 33.4087, 1e-3);
+  EXPECT_NEAR(chi2_critical(0.05, 10), 18.3070, 1e-3);
+}
+
+TEST(DiagnoseStats, DetectionLimitIsWhereTheMeanShiftReachesTheCriticalChiSquare) {
+  // One component, sigma 1, mean linear in theta: 2 theta over the prior [0, 10]. Detected (alpha 0.01,
+  // one dof) when 1 + (2 theta)^2 >= 6.635: theta = sqrt(5.635) / 2 = 1.187 (to the 0.025 search step).
+  std::vector<DesignPoint> pts;
+  for (double t : {0.0, 5.0, 10.0}) pts.push_back(DesignPoint{t, {{2 * t}, {2 * t}}});
+  const ResponseSurface rs = fit_response_surface(pts, 0, 10, 1);
+  std::vector<Gap> before(1);
+  before[0].valid = true, before[0].sigma = 1.0;
+  EXPECT_NEAR(detection_limit(rs, 0, before, 0.01), std::sqrt(chi2_critical(0.01, 1) - 1) / 2, 0.026);
+  // Ten times the noise: 2 theta / 10 reaches only 2 at the far end; never detected.
+  before[0].sigma = 10.0;
+  EXPECT_TRUE(std::isnan(detection_limit(rs, 0, before, 0.01)));
+}
+
 TEST(DiagnoseStats, NoiseFloorRaisesEachEnsembleToThePooledSd) {
   // Two runs with sd 1 against a pooled sd of 3: the mean's variance becomes 3^2 / 2 = 1^2/2 + floor^2.
   const EnsembleStats st = ensemble_stats({{1.0, 5.0}, {1.0 + std::sqrt(2.0), 5.0 + 4 * std::sqrt(2.0)}});

@@ -97,6 +97,26 @@ TEST_F(LammpsDataTest, NoVelocitiesMeansZeroAndImageFlagsUnwrap) {
   EXPECT_EQ(d.omega[0], sandshot::Vec3::Zero());
 }
 
+// The reader works in 1 MiB chunks: a 2.3 MB file has lines split across chunk ends, and its last line
+// has no newline. Every value must come back.
+TEST_F(LammpsDataTest, LinesAcrossChunkEndsAndNoFinalNewline) {
+  constexpr int n = 40000;
+  std::string text = "big\n\n" + std::to_string(n) + " atoms\n1 atom types\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms\n\n";
+  for (int i = 1; i <= n; ++i)
+    text += std::to_string(i) + " 1 0.002 2500 " + std::to_string(i * 1e-5) + " 0.5 0.25\n";
+  text += "\nVelocities\n\n";
+  for (int i = 1; i <= n; ++i) text += std::to_string(i) + " " + std::to_string(-i) + " 0 0 0 0 1" + (i < n ? "\n" : "");
+  ASSERT_GT(text.size(), 2u << 20);
+  const auto d = read_lammps_data(write(text));
+  ASSERT_EQ(d.size(), static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    ASSERT_EQ(d.id[static_cast<std::size_t>(i)], i + 1);
+    ASSERT_DOUBLE_EQ(d.x[static_cast<std::size_t>(i)].x(), std::stod(std::to_string((i + 1) * 1e-5)));
+    ASSERT_EQ(d.v[static_cast<std::size_t>(i)].x(), -(i + 1));
+    ASSERT_EQ(d.omega[static_cast<std::size_t>(i)].z(), 1.0);
+  }
+}
+
 TEST_F(LammpsDataTest, CannotOpen) {
   try {
     read_lammps_data("/nonexistent/dir/none.data");

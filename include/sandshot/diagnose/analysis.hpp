@@ -66,6 +66,16 @@ struct EffectFit {
 EffectFit fit_effect(const ResponseSurface& rs, const std::vector<Component>& comps, const std::vector<char>& calibration,
                      const std::vector<double>& sd_floor);
 
+// The chi-square value exceeded with probability alpha at `dof` degrees of freedom (inverse of
+// chi2_survival).
+double chi2_critical(double alpha, int dof);
+// Detection limit of an effect: the value nearest "off" (searched from off towards the far end of the
+// prior) at which data made with the effect would, on average, show a significant gap against the base
+// model: dof + lambda(theta) >= chi2_critical(alpha, dof), with the noncentrality lambda(theta) =
+// sum_i ((mean_i(theta) - mean_i(off)) / sigma_i)^2 over the components the surface covers and the
+// sigma_i of the base model's gaps (`before`). Below it the right verdict is "no significant gap" (a
+// 50 % chance either way at the limit). NaN when even the far end of the prior is not detectable.
+double detection_limit(const ResponseSurface& rs, double off, const std::vector<Gap>& before, double alpha);
 // A pair of effects, assumed additive around the base: mean = base + (a(t1) - a(off1)) + (b(t2) - b(off2)).
 struct PairFit {
   double theta_a = 0, theta_b = 0, sigma_a = 0, sigma_b = 0;
