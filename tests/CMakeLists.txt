@@ -169,24 +169,26 @@ add_test(NAME diagnose_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/s
 set_tests_properties(diagnose_smoke PROPERTIES LABELS diagnose TIMEOUT 900 ENVIRONMENT "${_ckpt_env}")
 
 # The withheld-effect check of `sandshot diagnose` (tests/diagnose/withheld.py) on the small chamber:
-# synthetic observations with an effect switched on at a random parameter, diagnosed without being told.
-# CI: a fixed-seed subset (one withheld air drag, one withheld bridge range, a null case and an
-# out-of-catalogue restitution change); `long`: ten withheld cases over four effects, hit rate >= 80 %.
+# synthetic observations with an effect switched on at a random parameter, diagnosed without being told,
+# scored against the detection limit the diagnosis reports (cases/README.md "Diagnosis").
+# CI: a fixed-seed subset (seed 5, chosen before running for a detectable draw: air drag at 67 m/s; a
+# bridge range of 0.22; a null case), two candidate effects, ~5 min on 2 cores.
+# long: twelve withheld cases over the four effects of the catalogue, a null case and an out-of-catalogue
+# change (particle friction 0.5 -> 0.2), hit rate >= 80 % with at least four detectable cases.
 set(_diag_obs "t1_robust,t2_robust,t3_robust,t4_robust,t5_robust,t6_robust,t7_robust,t8_robust,front_t2,front_t4,front_t6")
 add_test(NAME diagnose_withheld_ci
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
                  --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml
                  --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_mini.yaml --work diagnose_withheld_ci
-                 --cases 2 --null --out-of-catalogue interactions.0.restitution=0.3 --effects air_drag,bridge_range
-                 --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 1.0
+                 --cases 2 --seed 5 --null --effects air_drag,bridge_range
+                 --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 1.0 --min-detectable 1
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-# Labelled long as well until its pass is measured (see the issue notes): the statistics of these small
-# ensembles are not yet reliable enough to gate CI on.
-set_tests_properties(diagnose_withheld_ci PROPERTIES LABELS "diagnose;long" TIMEOUT 2400 ENVIRONMENT "${_ckpt_env}")
+set_tests_properties(diagnose_withheld_ci PROPERTIES LABELS diagnose TIMEOUT 2400 ENVIRONMENT "${_ckpt_env}")
 add_test(NAME diagnose_withheld_long
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
                  --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml
                  --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_mini.yaml --work diagnose_withheld_long
-                 --cases 10 --seed 7 --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 0.8
+                 --cases 12 --seed 7 --null --out-of-catalogue interactions.0.friction=0.2
+                 --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 0.8 --min-detectable 4
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(diagnose_withheld_long PROPERTIES LABELS "diagnose;long" TIMEOUT 14400 ENVIRONMENT "${_ckpt_env}")

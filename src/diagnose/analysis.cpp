@@ -128,8 +128,8 @@ double detection_limit(const ResponseSurface& rs, double off, const std::vector<
     double lambda = 0;
     for (std::size_t i = 0; i < before.size(); ++i) {
       if (!before[i].valid || i >= rs.usable.size() || !rs.usable[i]) continue;
-      const double d = (rs.mean(i, theta) - rs.mean(i, off)) / before[i].sigma;
-      lambda += d * d;
+      const double d = rs.mean(i, theta) - rs.mean(i, off);
+      lambda += (d * d - rs.difference_variance(i, theta, off)) / (before[i].sigma * before[i].sigma);
     }
     if (lambda >= needed) return theta;
   }
@@ -172,6 +172,15 @@ double ResponseSurface::mean_variance(std::size_t i, double theta) const {
   double v = 0;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) v += b[r] * cov[i][static_cast<std::size_t>(3 * r + c)] * b[c];
+  return v;
+}
+
+double ResponseSurface::difference_variance(std::size_t i, double a, double b) const {
+  const double ta = (a - lo) / (hi - lo), tb = (b - lo) / (hi - lo);
+  const double d[3] = {0, ta - tb, ta * ta - tb * tb};
+  double v = 0;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) v += d[r] * cov[i][static_cast<std::size_t>(3 * r + c)] * d[c];
   return v;
 }
 

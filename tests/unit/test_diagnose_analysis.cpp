@@ -196,6 +196,18 @@ TEST(DiagnoseStats, DetectionLimitIsWhereTheMeanShiftReachesTheCriticalChiSquare
   // Ten times the noise: 2 theta / 10 reaches only 2 at the far end; never detected.
   before[0].sigma = 10.0;
   EXPECT_TRUE(std::isnan(detection_limit(rs, 0, before, 0.01)));
+  // Noisy design points and no effect at all: the surface's own noise must not look like one. Over
+  // 200 flat surfaces (runs N(0, 1), 2 per point) fewer than 10 % may report a limit inside the prior.
+  std::mt19937_64 gen(7);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  int spurious = 0;
+  before[0].sigma = 1.0 / std::sqrt(2.0);  // data averaged over two runs
+  for (int t = 0; t < 200; ++t) {
+    std::vector<DesignPoint> flat;
+    for (double th : {0.0, 2.5, 5.0, 7.5, 10.0}) flat.push_back(DesignPoint{th, {{n01(gen)}, {n01(gen)}}});
+    spurious += std::isfinite(detection_limit(fit_response_surface(flat, 0, 10, 1), 0, before, 0.01)) ? 1 : 0;
+  }
+  EXPECT_LT(spurious, 20) << spurious << " of 200 flat surfaces looked detectable";
 }
 
 TEST(DiagnoseStats, NoiseFloorRaisesEachEnsembleToThePooledSd) {

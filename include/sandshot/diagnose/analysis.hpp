@@ -51,6 +51,8 @@ struct ResponseSurface {
   // Mean and variance (of the mean) of component i at theta.
   double mean(std::size_t i, double theta) const;
   double mean_variance(std::size_t i, double theta) const;
+  // Variance of mean(i, a) - mean(i, b) (the two share the coefficients' covariance).
+  double difference_variance(std::size_t i, double a, double b) const;
 };
 ResponseSurface fit_response_surface(const std::vector<DesignPoint>& points, double lo, double hi, std::size_t n_components);
 
@@ -72,8 +74,10 @@ double chi2_critical(double alpha, int dof);
 // Detection limit of an effect: the value nearest "off" (searched from off towards the far end of the
 // prior) at which data made with the effect would, on average, show a significant gap against the base
 // model: dof + lambda(theta) >= chi2_critical(alpha, dof), with the noncentrality lambda(theta) =
-// sum_i ((mean_i(theta) - mean_i(off)) / sigma_i)^2 over the components the surface covers and the
-// sigma_i of the base model's gaps (`before`). Below it the right verdict is "no significant gap" (a
+// sum_i ((mean_i(theta) - mean_i(off))^2 - var_i) / sigma_i^2 over the components the surface covers,
+// the sigma_i of the base model's gaps (`before`) and var_i the surface's own variance of that
+// difference (without it the noise of the design points would pass for an effect and make every
+// effect look detectable). Below it the right verdict is "no significant gap" (a
 // 50 % chance either way at the limit). NaN when even the far end of the prior is not detectable.
 double detection_limit(const ResponseSurface& rs, double off, const std::vector<Gap>& before, double alpha);
 // A pair of effects, assumed additive around the base: mean = base + (a(t1) - a(off1)) + (b(t2) - b(off2)).
