@@ -76,7 +76,11 @@ def run_point(bin_, case, out, sets, ranks):
     with open(os.path.join(out, "study.log"), "w") as log:
         log.write(" ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()
-        rc = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT)
+        env = dict(os.environ)
+        if os.geteuid() == 0:  # Open MPI refuses root unless told (as the bench scripts do)
+            env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        rc = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
     return out, ("ok" if rc == 0 else f"FAILED (exit {rc}, see {out}/study.log)"), time.time() - t0
 
 
