@@ -8,11 +8,14 @@ effects:
   air_drag:
     description: >-
       the compressed air blown in with the sand: a planar jet from the slot to the floor (one-way Di Felice
-      drag, prescribed field, 10 degree spread), its speed at the slot the parameter (air expanding from
-      2-3 bar leaves the shot head at up to ~100 m/s; on 2 mm grains only speeds well above the sand's
-      3 m/s matter: measured on this case, 40 m/s moves t1 by -6 %, 80 m/s by -22 %). At 0 the air is
-      still and its drag on grains at <= 4 m/s is <= 4 % of their weight: the diagnosis uses the base runs
-      for 0 (a difference below the seed-to-seed noise)
+      drag, prescribed field, 10 degree spread), its speed at the slot the parameter (a CHOICE of prior:
+      Bernoulli for 2 bar gives sqrt(2 dp / rho) ~ 400 m/s, choked at ~340; the air's speed in the
+      sand-laden head is not measured, and 100 m/s is taken as the upper end. On 2 mm grains only speeds
+      well above the sand's 3 m/s matter: on this case, one seed pair each, 40 m/s moved t1 by -6 %,
+      80 m/s by -22 %). At 0 the air is still and its drag on grains at 3-4 m/s is 8-13 % of their
+      weight (Di Felice, porosity 1, R = 2 mm, rho = 1720; terminal velocity 12.1 m/s), yet the
+      diagnosis uses the base runs (no air) for 0: an approximation, checked only on one seed, where t8
+      was 0.258 s without air and 0.254 s in still air (seed-to-seed sd 0.0065 s)
     set: ["effects.air_drag={gas: {density: 1.2, viscosity: 1.8e-5}, law: di_felice, porosity: 1.0, field: {kind: jet, slot_center: [0.06, 0.125], slot_width: 0.02, direction: [0, -1], speed: {value}, spread: 10, length: 0.125}}"]
     parameter: {name: jet_speed, unit: m/s, prior: [0, 100], baseline: 0}
   wall_cohesion:

@@ -20,12 +20,6 @@ Inlet knots (Section 5.3): v_i = A_i / (dt_i W_s) from the filled areas A_1..A_4
 phi_in v W_s t8 = phi_bed A_total, and split t2, t4, t6 in proportion to the cumulative areas (a
 constant volumetric rate: the only assumption that uses no unreported time). The knots are written
 into each case as `speed: {times, values}` so measured t2, t4, t6 can replace them.
-
-Inlet knots (Section 5.3): v_i = A_i / (dt_i W_s) from the filled areas A_1..A_4 and the intervals
-(t2, t4 - t2, t6 - t4, t8 - t6). The text gives only t8, so we use mass balance over the whole shot,
-phi_in v W_s t8 = phi_bed A_total, and split t2, t4, t6 in proportion to the cumulative areas (a
-constant volumetric rate: the only assumption that uses no unreported time). The knots are written
-into each case as `speed: {times, values}` so measured t2, t4, t6 can replace them.
 """
 import math
 import os
@@ -85,18 +79,11 @@ def knots(g, t8, phi_in=PHI_IN, phi_bed=PHI_BED):
     return times, [v] * 4, A
 
 
-def fast_youngs_modulus(R, rho, v_max, overlap=0.05, nu=0.3):
-    """E that keeps the largest Hertz overlap of two equal 2-D discs (the engine's mass 2 pi rho R^3) at
-    `overlap` R when they meet head-on at v_max: delta^(5/2) = 15 m* v^2 / (16 E* sqrt(R*))."""
-    m = 2 * math.pi * rho * R ** 3
-    m_eff, R_eff, delta = m / 2, R / 2, overlap * R
-    E_eff = 15 * m_eff * v_max ** 2 / (16 * math.sqrt(R_eff) * delta ** 2.5)
-    return E_eff * 2 * (1 - nu ** 2)
-
-
-def fast_youngs_modulus_3d(R, rho, v_max, overlap=0.05, nu=0.3):
-    """The same rule for two equal spheres (mass 4/3 pi rho R^3)."""
-    m = 4.0 / 3.0 * math.pi * rho * R ** 3
+def fast_youngs_modulus(R, rho, v_max, overlap=0.05, nu=0.3, dimension=2):
+    """E that keeps the largest Hertz overlap of two equal grains at `overlap` R when they meet head-on at
+    v_max (undamped): delta^(5/2) = 15 m* v^2 / (16 E* sqrt(R*)). Mass as the engine's: a 2-D disc
+    2 pi rho R^3, a sphere 4/3 pi rho R^3 (make_pile3d.py uses the sphere form too)."""
+    m = (2 * math.pi if dimension == 2 else 4.0 / 3.0 * math.pi) * rho * R ** 3
     m_eff, R_eff, delta = m / 2, R / 2, overlap * R
     E_eff = 15 * m_eff * v_max ** 2 / (16 * math.sqrt(R_eff) * delta ** 2.5)
     return E_eff * 2 * (1 - nu ** 2)
@@ -302,7 +289,7 @@ def cases_3d():
         g = geometry(1.0, None, R)
         v = knots(g, t8, PHI_IN_3D, PHI_BED_3D)[1][0]
         v_max = v + math.sqrt(2 * G * g["H"]) + 1.0
-        E = fast_youngs_modulus_3d(R, 2100.0, v_max)
+        E = fast_youngs_modulus(R, 2100.0, v_max, dimension=3)
         W = W3D * (R / R_paper) ** 2
         txt = case_text(f"chamber_3d_fast_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, FAST preset (R = 2.5 mm, E = {E:.3g} Pa, D = {D * 1e3:g} mm)",
                         1.0, R, float(f"{E:.3g}"), W, 0.5, t8, p, t8 + 0.15,
@@ -343,7 +330,7 @@ def cases_3d():
     A = sum(areas(g))
     t8_mini = PHI_BED_3D * A / (PHI_IN_3D * g["Ws"] * v_in)
     v_max = v_in + math.sqrt(2 * G * g["H"]) + 1.0
-    E = fast_youngs_modulus_3d(R, 2100.0, v_max)
+    E = fast_youngs_modulus(R, 2100.0, v_max, dimension=3)
     W = W3D * (R / R_paper) ** 2
     txt = case_text("chamber_3d_mini", f"Quarter-scale DISAMATIC chamber with a 24 mm slot, 3-D periodic slice D = {D * 1e3:g} mm (the 2-D mini's slice)",
                     scale, R, float(f"{E:.3g}"), W, 0.5, t8_mini, f"{v_in} m/s inlet", t8_mini + 0.12,

@@ -21,6 +21,8 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from make_chamber import fast_youngs_modulus  # noqa: E402  (the 5 % overlap rule, one copy)
 OUT = os.path.join(os.path.dirname(HERE), "sand_pile")
 
 G = 9.82
@@ -33,16 +35,6 @@ LID_TIME = 0.25          # s: the lid is removed after the fill has settled on i
 # rig (m): orifice x = +-0.020 at y = 0.251, hopper top x = +-0.090 at y = 0.401, box floor 0.007, rim 0.082
 X_ORI, Y_ORI, X_TOP, Y_TOP = 0.020, 0.251, 0.090, 0.401
 FLOOR, RIM, X_IN, X_OUT = 0.007, 0.082, 0.060, 0.067
-
-
-def sphere_youngs_modulus(R, rho, v_max, overlap=0.05, nu=0.3):
-    """E that keeps the largest Hertz overlap of two equal spheres (mass 4/3 pi rho R^3) at `overlap` R when
-    they meet head-on at v_max (undamped): delta^(5/2) = 15 m* v^2 / (16 E* sqrt(R*)), as
-    make_chamber.py's fast_youngs_modulus for discs."""
-    m = 4.0 / 3.0 * math.pi * rho * R ** 3
-    m_eff, R_eff, delta = m / 2, R / 2, overlap * R
-    E_eff = 15 * m_eff * v_max ** 2 / (16 * math.sqrt(R_eff) * delta ** 2.5)
-    return E_eff * 2 * (1 - nu ** 2)
 
 
 def half_width(y):
@@ -155,7 +147,7 @@ def main():
     written = []
     # FAST: R = 1 mm (Table 2), E = 1e8 Pa like sand_pile_2d_fast.yaml, W_pp = 0.3 (Table 3, 3-D), D = 10 mm.
     R, D = 0.001, 0.010
-    E_rule = sphere_youngs_modulus(R, RHO_3D, V_IMPACT)
+    E_rule = fast_youngs_modulus(R, RHO_3D, V_IMPACT, dimension=3)
     m = 4.0 / 3.0 * math.pi * RHO_3D * R ** 3
     txt, N, _ = case_text("Sand pile, 3-D periodic slice, FAST preset (R = 1 mm, E = 1e8 Pa)", R, D, 1.0e8, 0.3,
                           [f"FAST: E = 1e8 Pa as sand_pile_2d_fast.yaml (the 5 % overlap rule at {V_IMPACT:g} m/s would give "
@@ -164,13 +156,13 @@ def main():
     written.append(("sand_pile_3d_fast.yaml", txt, N))
     # SMALL: R = 2 mm, Bond-number scaling W = 0.3 (R / 1 mm)^2, E by the 5 % overlap rule, D = 20 mm.
     R, D = 0.002, 0.020
-    E = float(f"{sphere_youngs_modulus(R, RHO_3D, V_IMPACT):.3g}")
+    E = float(f"{fast_youngs_modulus(R, RHO_3D, V_IMPACT, dimension=3):.3g}")
     W = 0.3 * (R / 0.001) ** 2
     m = 4.0 / 3.0 * math.pi * RHO_3D * R ** 3
     txt, N, _ = case_text("Sand pile, 3-D periodic slice, SMALL (R = 2 mm; CI-sized)", R, D, E, W,
                           [f"SMALL: R = 2 mm; W_pp = 0.3 (R / 1 mm)^2 = {W:.3g} J/m^2 keeps the granular Bond number (pull-off /",
                            f"weight ~ W / (rho g R^2)) of the R = 1 mm grains; E = {E:.3g} Pa keeps the undamped head-on overlap of two",
-                           f"spheres (m = {m:.4g} kg) at 5 % R at {V_IMPACT:g} m/s (make_pile3d.py sphere_youngs_modulus).",
+                           f"spheres (m = {m:.4g} kg) at 5 % R at {V_IMPACT:g} m/s (make_chamber.py fast_youngs_modulus).",
                            "at_rest: 2 mm/s r.m.s. (m v^2 / 2 per sphere)."],
                           slice_h=0.015, thermo_every=10000, overlap_every=200, energy=0.5 * m * 0.002 ** 2, bin_width=0.004)
     written.append(("sand_pile_3d_small.yaml", txt, N))

@@ -333,6 +333,7 @@ PairFit fit_pair(const ResponseSurface& a, double off_a, const ResponseSurface& 
     }
   f.theta_a = a.lo + (a.hi - a.lo) * ba / (kGrid - 1);
   f.theta_b = b.lo + (b.hi - b.lo) * bb / (kGrid - 1);
+  f.at_prior_edge = ba == 0 || ba == kGrid - 1 || bb == 0 || bb == kGrid - 1;
   f.after = gaps_at(f.theta_a, f.theta_b);
   f.chi2_cal = chi2_of(f.after, calibration, &f.dof_cal);
   f.chi2_held = chi2_of(f.after, held, &f.dof_held);

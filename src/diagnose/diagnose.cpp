@@ -628,11 +628,8 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     }
     candidates.push_back(c);
   }
-  if (have_pair) {
-    const auto edge = [](double t, const EffectSpec& e) { return t <= e.lo || t >= e.hi; };
-    candidates.push_back(Candidate{pair_name, 2, pair_chi2_cal, pair_chi2_held, pair_dof_cal, pair_dof_held,
-                                   edge(pair.theta_a, *er[order[0]].spec) || edge(pair.theta_b, *er[order[1]].spec)});
-  }
+  if (have_pair)
+    candidates.push_back(Candidate{pair_name, 2, pair_chi2_cal, pair_chi2_held, pair_dof_cal, pair_dof_held, pair.at_prior_edge});
   const Verdict verdict = decide(chi2_before, dof_before, chi2_held_before, candidates, o.alpha);
   say(comm, "verdict: " + verdict.kind + (verdict.effect.empty() ? "" : " (" + verdict.effect + ")") + ": " + verdict.reason);
 

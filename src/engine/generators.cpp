@@ -1,8 +1,6 @@
 #include <sandshot/engine/generators.hpp>
 #include <sandshot/io/lammps_data.hpp>
 
-#include <type_traits>
-
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -107,20 +105,17 @@ std::vector<ParticleSeed> generate_particles(const io::CaseConfig& c) {
     } else if (blk.kind == "random_fill") {
       random_fill(c, b, blk, out);
     } else if (blk.kind == "lammps_data") {
-      // Field by field, each freed once copied: every rank reads the whole file, so the parsed arrays
-      // and the seeds held at once are the setup peak per rank (measured on a 2M-particle bed).
-      io::LammpsData data = io::read_lammps_data(blk.path);
-      const auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
-      release(data.id), release(data.type), release(data.density);  // not used: the case sets the material
-      const std::size_t first = out.size(), n = data.x.size();
-      out.resize(first + n);
-      for (std::size_t k = 0; k < n; ++k) out[first + k].x = data.x[k], out[first + k].material = mat;
-      release(data.x);
-      for (std::size_t k = 0; k < n; ++k) out[first + k].v = data.v[k];
-      release(data.v);
-      for (std::size_t k = 0; k < n; ++k) out[first + k].omega = data.omega[k];
-      release(data.omega);
-      for (std::size_t k = 0; k < n; ++k) out[first + k].radius = 0.5 * data.diameter[k];
+      const io::LammpsData data = io::read_lammps_data(blk.path);
+      out.reserve(out.size() + data.x.size());
+      for (std::size_t k = 0; k < data.x.size(); ++k) {
+        ParticleSeed s;
+        s.x = data.x[k];
+        s.v = data.v[k];
+        s.omega = data.omega[k];
+        s.radius = 0.5 * data.diameter[k];
+        s.material = mat;
+        out.push_back(s);
+      }
     } else {
       fail(c, b, "unknown particle block type '" + blk.kind + "'");
     }

@@ -86,6 +86,7 @@ struct PairFit {
   double chi2_cal = 0, chi2_held = 0;
   int dof_cal = 0, dof_held = 0;
   std::vector<Gap> after;
+  bool at_prior_edge = false;  // either parameter at an end of its prior (as EffectFit)
 };
 PairFit fit_pair(const ResponseSurface& a, double off_a, const ResponseSurface& b, double off_b, const EnsembleStats& base,
                  const std::vector<Component>& comps, const std::vector<char>& calibration, const std::vector<double>& sd_floor);
