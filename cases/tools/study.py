@@ -4,7 +4,7 @@ DISAMATIC shot matrix (Table 3, Fig. 14), run locally, or submitted as cluster j
 into a table and a plot.
 
     cases/tools/study.py list                          # the studies and their points
-    cases/tools/study.py run STUDY [--jobs 2] [--out out/studies] [--ranks 1] [--set k=v ...]
+    cases/tools/study.py run STUDY [--jobs 2] [--out out/studies] [--ranks 1] [--set k=v ...] [--points A,B]
     cases/tools/study.py submit STUDY --scheduler slurm|pbs [--dry-run] [jobscript options...]
     cases/tools/study.py collect STUDY [--out out/studies]  # table (STUDY.md, STUDY.csv) and plot (STUDY.png)
 
@@ -16,6 +16,8 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
     pile2d         Table 2's 2-D grid: mu_r in {0.1, 0.2, 0.3, 0.4} x W in {0, 0.5, 0.7} J/m^2 (fast preset)
     pile2d_small   the same grid on the small pile (R = 2.5 mm, W as in Table 2, not scaled: with the Bond-number
                    scaling W (R / 1 mm)^2 the sand arches over the 16-grain orifice and never leaves the hopper)
+    pile3d         Table 2's 3-D column: mu_r in {0.2, 0.3, 0.4}, W = 0.3 J/m^2, fast 3-D slice (R = 1 mm, ~3 h each on 2 cores)
+    pile3d_small   the same on the small slice (R = 2 mm, W Bond-scaled to 1.2 J/m^2)
     pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
     chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
 """
@@ -50,6 +52,13 @@ def studies():
             small.append((f"W{W}_mur{mr}", {"W": W, "mu_r": mr},
                           [f"interactions.0.rolling_friction={mr}", f"interactions.0.cohesion_energy={W:g}"]))
     s["pile2d_small"] = ("cases/sand_pile/sand_pile_2d_small.yaml", small)
+    # Table 2's 3-D column: mu_r in {0.2, 0.3, 0.4} at W = 0.3 J/m^2 (R = 1 mm). The small slice (R = 2 mm) carries the
+    # Bond-number scaled W = 0.3 (R / 1 mm)^2 = 1.2 J/m^2, as its case file does.
+    for name, case, W in (("pile3d", "cases/sand_pile/sand_pile_3d_fast.yaml", 0.3),
+                          ("pile3d_small", "cases/sand_pile/sand_pile_3d_small.yaml", 1.2)):
+        s[name] = (case, [(f"W{W}_mur{mr}", {"W": W, "mu_r": mr},
+                           [f"interactions.0.rolling_friction={mr}", f"interactions.0.cohesion_energy={W}"])
+                          for mr in (0.2, 0.3, 0.4)])
     s["pile2d_limit"] = ("cases/sand_pile/sand_pile_2d_fast.yaml",
                          [(lf, {"limit_force": lf}, [f"contact.limit_force={lf}"]) for lf in ("repulsive", "hertz", "net", "hertz_pulloff")])
     ch = []
@@ -131,13 +140,14 @@ def plot(name, rows, png):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
-    if name in ("pile2d", "pile2d_small", "pile2d_W0.5"):
+    if name.startswith("pile") and name != "pile2d_limit":
         m, s = MEASURED_HP
         ax.axhspan(1000 * (m - s), 1000 * (m + s), color="0.85", label="measured 54 ± 2 mm")
         ax.axhline(1000 * m, color="k", lw=1)
-        for W, style in ((0.0, "g:o"), (0.5, "k:s"), (0.7, "r:^")):
+        for W in sorted({r["W"] for r in rows}):
+            style = {0.0: "g:o", 0.5: "k:s", 0.7: "r:^"}.get(W, "b:D")
             sel = [r for r in rows if r["W"] == W]
-            ax.plot([r["mu_r"] for r in sel], [r["h_p_mm"] for r in sel], style, label=f"W_pp = {W} J/m² (paper scale)")
+            ax.plot([r["mu_r"] for r in sel], [r["h_p_mm"] for r in sel], style, label=f"W_pp = {W} J/m² (as run)")
         ax.set_xlabel("rolling resistance μ_r,pp")
         ax.set_ylabel("h_p (mm)")
     elif name == "pile2d_limit":
@@ -168,6 +178,7 @@ def main():
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--ranks", type=int, default=1)
     ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--points", help="comma-separated point names: run or submit only these (collect still tables all)")
     ap.add_argument("--bin", default=os.environ.get("SANDSHOT_BIN", os.path.join(ROOT, "build", "release", "sandshot")))
     ap.add_argument("--scheduler", choices=["slurm", "pbs"])
     ap.add_argument("--dry-run", action="store_true")
@@ -183,10 +194,17 @@ def main():
         ap.error(f"unknown arguments {rest}")
     default_case, points = all_[a.study]
     base = os.path.abspath(a.out)
+    chosen = points
+    if a.points:
+        wanted = a.points.split(",")
+        unknown = [w for w in wanted if w not in {n for n, _, _ in points}]
+        if unknown:
+            ap.error(f"--points: no point {', '.join(unknown)} in study '{a.study}' (its points: {', '.join(n for n, _, _ in points)})")
+        chosen = [pt for pt in points if pt[0] in wanted]
     if a.action == "run":
         with ThreadPoolExecutor(max_workers=a.jobs) as ex:
             futs = [ex.submit(run_point, a.bin, case_of(default_case, p), os.path.join(base, a.study, n), s + a.set, a.ranks)
-                    for n, p, s in points]
+                    for n, p, s in chosen]
             for f in futs:
                 out, status, secs = f.result()
                 print(f"study {a.study}: {os.path.basename(out)}: {status} ({secs:.0f} s)", flush=True)
@@ -197,7 +215,7 @@ def main():
         if not a.scheduler:
             ap.error("submit needs --scheduler slurm|pbs")
         script = os.path.join(ROOT, "jobscripts", f"{a.scheduler}_case.sh")
-        for n, p, s in points:
+        for n, p, s in chosen:
             cmd = ["bash", script, "--submit", "--case", case_of(default_case, p), "--out", os.path.join(base, a.study, n)]
             for x in s + a.set:
                 cmd += ["--set", x]

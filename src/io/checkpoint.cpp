@@ -249,14 +249,28 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, engine::Simulat
   std::vector<std::uint64_t> sums;
   engine::SimulationState local;
   try {
+    // Verification alone (state == nullptr) keeps only the ids (for the history owner check) and reads every other
+    // dataset through one scratch buffer: a checkpoint of a large run must not double the run's memory.
     ParticleStore& p = local.particles;
-    p.resize(static_cast<std::size_t>(rows));
-    p.n_local = static_cast<std::size_t>(rows);
+    if (state) {
+      p.resize(static_cast<std::size_t>(rows));
+      p.n_local = static_cast<std::size_t>(rows);
+    } else {
+      p.gid.resize(static_cast<std::size_t>(rows));
+    }
     p.n_ghost = 0;
+    std::vector<double> scratch;
+    auto rows_of = [&](auto* field_data, hsize_t nrows, std::size_t bytes_per_row, bool keep) {
+      using Ptr = decltype(field_data);
+      if (keep) return field_data;
+      scratch.resize((static_cast<std::size_t>(nrows) * bytes_per_row + sizeof(double) - 1) / sizeof(double));
+      return reinterpret_cast<Ptr>(scratch.data());
+    };
     std::size_t fi = 0;
 #define SANDSHOT_CKPT_READ(type, name, unit, meaning)                                                              \
   if (std::string_view(#name) != "image_shift") {                                                                  \
-    auto* out = reinterpret_cast<Elem<type>::scalar*>(p.name.data());                                                \
+    auto* out = rows_of(reinterpret_cast<Elem<type>::scalar*>(p.name.data()), rows, sizeof(type),                      \
+                        state != nullptr || std::string_view(#name) == "gid");                                     \
     read_rows(path, #name, fields[fi].d, sh.begin, rows, Elem<type>::h5(), out);                                   \
     sums.push_back(row_checksum(out, static_cast<std::size_t>(rows), Elem<type>::cols * sizeof(Elem<type>::scalar), \
                                 sh.begin));                                                                        \
@@ -280,23 +294,33 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, engine::Simulat
       if (k > 0 && rec.offset[k] < rec.offset[k - 1]) fail(path, "/history/first is not increasing");
     }
     std::vector<std::int64_t> owners(static_cast<std::size_t>(nrec));
-    rec.partner_key.resize(static_cast<std::size_t>(nrec));
-    rec.history.resize(static_cast<std::size_t>(nrec));
-    std::vector<Vec3> t(static_cast<std::size_t>(nrec)), r(static_cast<std::size_t>(nrec));
     const auto rb = static_cast<hsize_t>(r0);
     read_rows(path, "owner_id", owner, rb, nrec, H5T_NATIVE_INT64, owners.data());
-    read_rows(path, "partner_key", pkey, rb, nrec, H5T_NATIVE_INT64, rec.partner_key.data());
-    read_rows(path, "tangential", tang, rb, nrec, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(t.data()));
-    read_rows(path, "rolling", roll, rb, nrec, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(r.data()));
     sums.push_back(row_checksum(owners.data(), owners.size(), sizeof(std::int64_t), rb));
-    sums.push_back(row_checksum(rec.partner_key.data(), owners.size(), sizeof(std::int64_t), rb));
-    sums.push_back(row_checksum(t.data(), owners.size(), sizeof(Vec3), rb));
-    sums.push_back(row_checksum(r.data(), owners.size(), sizeof(Vec3), rb));
     for (std::size_t k = 0; k < rows; ++k)
       for (Index j = rec.offset[k]; j < rec.offset[k + 1]; ++j)
         if (owners[static_cast<std::size_t>(j)] != p.gid[k])
           fail(path, "/history/owner_id does not match the particle ids (record " + std::to_string(rb + static_cast<hsize_t>(j)) + ")");
-    for (std::size_t k = 0; k < owners.size(); ++k) rec.history[k] = contact::ContactHistory{t[k], r[k]};
+    owners = {};
+    if (state) rec.partner_key.resize(static_cast<std::size_t>(nrec));
+    auto* keys = rows_of(rec.partner_key.data(), nrec, sizeof(std::int64_t), state != nullptr);
+    read_rows(path, "partner_key", pkey, rb, nrec, H5T_NATIVE_INT64, keys);
+    sums.push_back(row_checksum(keys, static_cast<std::size_t>(nrec), sizeof(std::int64_t), rb));
+    std::vector<Vec3> t, r;
+    if (state) {
+      t.resize(static_cast<std::size_t>(nrec));
+      r.resize(static_cast<std::size_t>(nrec));
+    }
+    auto* tv = rows_of(t.data(), nrec, sizeof(Vec3), state != nullptr);
+    read_rows(path, "tangential", tang, rb, nrec, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(tv));
+    sums.push_back(row_checksum(tv, static_cast<std::size_t>(nrec), sizeof(Vec3), rb));
+    auto* rv = rows_of(r.data(), nrec, sizeof(Vec3), state != nullptr);
+    read_rows(path, "rolling", roll, rb, nrec, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(rv));
+    sums.push_back(row_checksum(rv, static_cast<std::size_t>(nrec), sizeof(Vec3), rb));
+    if (state) {
+      rec.history.resize(static_cast<std::size_t>(nrec));
+      for (std::size_t k = 0; k < t.size(); ++k) rec.history[k] = contact::ContactHistory{t[k], r[k]};
+    }
     // Extra state: every rank reads all of it; rank 0's checksum counts.
     for (const auto& e : extras) {
       std::vector<double> v(static_cast<std::size_t>(e.d.rows));
@@ -453,7 +477,7 @@ engine::SimulationState read_checkpoint(const std::string& path, const CaseConfi
   return state;
 }
 
-std::string save_checkpoint(const std::string& dir, const engine::SimulationState& state, const CaseConfig& config,
+std::string save_checkpoint(const std::string& dir, engine::SimulationState state, const CaseConfig& config,
                             MPI_Comm comm, long keep) {
   int me = 0;
   MPI_Comm_rank(comm, &me);
@@ -462,8 +486,10 @@ std::string save_checkpoint(const std::string& dir, const engine::SimulationStat
   const std::string final_path = (fs::path(dir) / ckpt_name(state.step)).string();
   const std::string tmp = final_path + ".tmp";
   write_checkpoint(tmp, state, config, comm);
+  const long step = state.step;
+  state = engine::SimulationState{};
   const CheckpointInfo info = verify_checkpoint(tmp, comm);
-  if (info.step != state.step) fail(tmp, "verification read back another step");
+  if (info.step != step) fail(tmp, "verification read back another step");
   MPI_Barrier(comm);
   int ok = 1;
   std::string why;

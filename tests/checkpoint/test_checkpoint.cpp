@@ -317,6 +317,37 @@ TEST(Checkpoint, CorruptDataFailsTheChecksum) {
   const std::string msg = error_of([&] { io::read_checkpoint(bad, cfg, MPI_COMM_WORLD); });
   // rank 0 searched for its own first particle's mass; some rank has particles on every run here
   EXPECT_NE(msg.find("checksum mismatch"), std::string::npos) << msg;
+  // The verification after a write reads through a scratch buffer, not into a state: it must catch the same.
+  const std::string verify_msg = error_of([&] { io::verify_checkpoint(bad, MPI_COMM_WORLD); });
+  EXPECT_NE(verify_msg.find("checksum mismatch in /particles/mass"), std::string::npos) << verify_msg;
+}
+
+TEST(Checkpoint, VerificationCatchesCorruptContactHistory) {
+  const auto cfg = load();
+  const std::string dir = scratch("corrupt_history");
+  engine::SimulationState saved;
+  const std::string good = run_with_checkpoint(cfg, dir, nullptr, &saved);
+  const std::string bad = dir + "/corrupt_history.h5";
+  int flipped = 0;
+  if (my_rank() == 0 && !saved.records.history.empty()) {
+    std::ifstream in(good, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const double t = saved.records.history[0].tangential.x();
+    std::string needle(sizeof(double), '\0');
+    std::memcpy(needle.data(), &t, sizeof(double));
+    const auto at = t != 0.0 ? bytes.find(needle) : std::string::npos;
+    if (at != std::string::npos) {
+      bytes[at] = static_cast<char>(bytes[at] ^ 0x01);
+      flipped = 1;
+    }
+    std::ofstream(bad, std::ios::binary) << bytes;
+  }
+  MPI_Bcast(&flipped, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  ASSERT_EQ(flipped, 1) << "rank 0's first contact record has no nonzero tangential spring to corrupt";
+  const std::string msg = error_of([&] { io::verify_checkpoint(bad, MPI_COMM_WORLD); });
+  EXPECT_NE(msg.find("checksum mismatch in /history/tangential"), std::string::npos) << msg;
+  const std::string read_msg = error_of([&] { io::read_checkpoint(bad, cfg, MPI_COMM_WORLD); });
+  EXPECT_NE(read_msg.find("checksum mismatch in /history/tangential"), std::string::npos) << read_msg;
 }
 
 TEST(Checkpoint, KeepsTheNewestKAndLatestSkipsInvalid) {

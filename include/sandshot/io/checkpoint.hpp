@@ -40,8 +40,9 @@ void write_checkpoint(const std::string& path, const engine::SimulationState& st
                       MPI_Comm comm, int format_version = kCheckpointFormatVersion);
 
 // Write to DIR/ckpt-<step>.h5.tmp, verify, rename to DIR/ckpt-<step>.h5 and keep the newest `keep`
-// checkpoints of DIR. Returns the final path. Collective.
-std::string save_checkpoint(const std::string& dir, const engine::SimulationState& state, const CaseConfig& config,
+// checkpoints of DIR. Returns the final path. Collective. STATE is taken by value and freed before the
+// verification re-read, so a checkpoint holds at most one exported copy of the particles.
+std::string save_checkpoint(const std::string& dir, engine::SimulationState state, const CaseConfig& config,
                             MPI_Comm comm, long keep);
 
 // Summary of a checkpoint file (same on every rank).
