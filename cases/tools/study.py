@@ -9,7 +9,7 @@ into a table and a plot.
     cases/tools/study.py collect STUDY [--out out/studies]  # table (STUDY.md, STUDY.csv) and plot (STUDY.png)
 
 `run` runs the points `--jobs` at a time (each `mpirun -np RANKS sandshot run ...`) and skips points whose
-observables.json exists, so an interrupted study resumes; `submit` hands each point to
+observables.json exists, so an interrupted study resumes (a point with checkpoints goes on with --restart latest); `submit` hands each point to
 jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arguments such as --time,
 --nodes, --ranks-per-node, --partition go through). Studies (cases/README.md "Studies"):
 
@@ -81,8 +81,12 @@ def run_point(bin_, case, out, sets, ranks):
     cmd = ["mpirun", "-np", str(ranks), "--oversubscribe", bin_, "run", case, "--out", out, "--quiet"]
     for s in sets:
         cmd += ["--set", s]
+    ckpt_dir = os.path.join(out, "checkpoints")
+    resumed = os.path.isdir(ckpt_dir) and any(f.endswith(".h5") for f in os.listdir(ckpt_dir))
+    if resumed:  # a point stopped by a signal (or a job's time limit) goes on from its newest valid checkpoint
+        cmd += ["--restart", "latest"]
     t0 = time.time()
-    with open(os.path.join(out, "study.log"), "w") as log:
+    with open(os.path.join(out, "study.log"), "a" if resumed else "w") as log:
         log.write(" ".join(shlex.quote(c) for c in cmd) + "\n")
         log.flush()
         env = dict(os.environ)

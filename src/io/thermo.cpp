@@ -9,10 +9,10 @@ namespace {
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 }  // namespace
 
-ThermoLog::ThermoLog(const engine::Simulation& sim, const std::string& log_path, bool to_stdout)
+ThermoLog::ThermoLog(const engine::Simulation& sim, const std::string& log_path, bool to_stdout, bool append)
     : sim_(sim), stdout_(to_stdout) {
   if (sim_.rank() == 0 && !log_path.empty()) {
-    log_ = std::fopen(log_path.c_str(), "w");
+    log_ = std::fopen(log_path.c_str(), append ? "a" : "w");
     if (!log_) throw std::runtime_error(log_path + ": cannot open for writing");
   }
   start_wall_ = last_wall_ = now();

@@ -9,7 +9,10 @@ case_file=$src/tests/checkpoint/ckpt_case.yaml
 mpirun -np 2 --oversubscribe "$bin" run "$case_file" --out "$work/out" --quiet \
   --set time.steps=100000000 --set output.checkpoint_every=100000000 >"$work/stdout" 2>"$work/stderr" &
 pid=$!
-sleep 2.5
+# Signal only once the run is stepping (its thermo header is in log.txt: the handlers are installed by then);
+# a fixed sleep raced the start-up on a loaded machine.
+for _ in $(seq 1 600); do grep -q "^ *step " "$work/out/log.txt" 2>/dev/null && break; sleep 0.1; done
+sleep 0.5
 kill -0 "$pid" 2>/dev/null || fail "the run ended before the signal"
 kill -USR1 "$pid"
 for _ in $(seq 1 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
@@ -29,4 +32,6 @@ mpirun -np 1 "$bin" run "$case_file" --out "$work/out" --quiet --restart latest 
   --set time.steps=$((step + 10)) >"$work/stdout2" 2>"$work/stderr2" || { cat "$work/stderr2"; fail "restart failed"; }
 grep -q "restarted from $ckpt at step $step" "$work/out/log.txt" || fail "log.txt does not report the restart"
 grep -q "for 10 steps" "$work/out/log.txt" || fail "the restart did not run the 10 remaining steps"
+grep -q "stopped by signal 10" "$work/out/log.txt" || fail "the restart overwrote the first run's lines in log.txt (it must append)"
+[ "$(grep -c "^sandshot .* rank(s)" "$work/out/log.txt")" -eq 2 ] || fail "log.txt should hold two banner lines (the run and its restart)"
 echo "PASS"

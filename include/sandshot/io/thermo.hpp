@@ -14,7 +14,8 @@ namespace sandshot::io {
 class ThermoLog {
  public:
   // log_path empty: stdout only. Collective: every rank constructs it.
-  ThermoLog(const engine::Simulation& sim, const std::string& log_path, bool to_stdout = true);
+  // `append`: a restart adds its lines to the log of the run it continues, so a restart chain keeps one log.
+  ThermoLog(const engine::Simulation& sim, const std::string& log_path, bool to_stdout = true, bool append = false);
   ~ThermoLog();
   ThermoLog(const ThermoLog&) = delete;
   ThermoLog& operator=(const ThermoLog&) = delete;
