@@ -12,10 +12,10 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }
 
-std::string json_number(double v) {
+std::string json_number(double v, int significant_digits) {
   if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.*g", significant_digits, v);
   return buf;
 }
 

@@ -1,3 +1,4 @@
+#include <sandshot/cases/probes.hpp>
 #include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/engine/run.hpp>
 #include <sandshot/io/config.hpp>
@@ -24,12 +25,8 @@ namespace sandshot::diagnose {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+// Six digits in diagnosis.json and report.md: the statistics are not known better.
+std::string num(double v) { return cases::json_number(v, 6); }
 
 std::string jstr(const std::string& s) {
   std::string out = "\"";

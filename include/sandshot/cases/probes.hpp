@@ -68,7 +68,7 @@ class AtRest {
 
 // observables.json members (DESIGN.md): scalars {"value", "unit", "std": null}, profiles {"x", "value", ...},
 // time series {"t", "value", ...}; NaN is written as null.
-std::string json_number(double v);
+std::string json_number(double v, int significant_digits = 17);  // non-finite -> null
 std::string json_scalar(const std::string& name, double value, const std::string& unit);
 std::string json_profile(const std::string& name, const std::vector<double>& x, const std::vector<double>& value,
                          const std::string& unit);
