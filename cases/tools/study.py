@@ -20,6 +20,8 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
     pile3d_small   the same on the small slice (R = 2 mm, W Bond-scaled to 1.2 J/m^2)
     pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
     chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
+    *_seeds        inlet-noise ensembles (sources.0.seed = 1..N) of chamber_2d_mini, the default case, the small
+                   2-D pile and the fast 2.0 bar shot: collect adds the mean and sd over the seeds
 """
 import argparse
 import csv
@@ -67,6 +69,12 @@ def studies():
             ch.append((f"{p}_mus{mu}", {"pressure": p, "mu_s": mu, "case": f"cases/disamatic/chamber_2d_fast_{p}.yaml"},
                        [f"interactions.0.friction={mu}"]))
     s["chamber2d"] = (None, ch)
+    # Inlet-noise ensembles: the same case with seeds 1..N of its source (the spread of every observable).
+    for name, case, n in (("chamber2d_mini_seeds", "cases/disamatic/chamber_2d_mini.yaml", 8),
+                          ("default_seeds", "cases/default.yaml", 8),
+                          ("pile2d_small_seeds", "cases/sand_pile/sand_pile_2d_small.yaml", 8),
+                          ("chamber2d_fast_seeds", "cases/disamatic/chamber_2d_fast_2.0bar.yaml", 4)):
+        s[name] = (case, [(f"seed{k}", {"seed": k}, [f"sources.0.seed={k}"]) for k in range(1, n + 1)])
     return s
 
 
@@ -126,6 +134,14 @@ def collect(name, default_case, points, base):
         rows.append(row)
     os.makedirs(os.path.join(base, name), exist_ok=True)
     keys = list(rows[0].keys())
+    if name.endswith("_seeds"):  # the ensemble's mean and sample sd over the seeds that ran (NaNs left out)
+        for label, f in (("mean", lambda v: sum(v) / len(v)),
+                         ("sd", lambda v: math.sqrt(sum((x - sum(v) / len(v)) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else math.nan)):
+            row = {"point": label}
+            for k in keys[1:]:
+                vals = [r[k] for r in rows if r["point"].startswith("seed") and isinstance(r[k], float) and not math.isnan(r[k])]
+                row[k] = f(vals) if vals else math.nan
+            rows.append(row)
     with open(os.path.join(base, name, f"{name}.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
@@ -144,7 +160,21 @@ def plot(name, rows, png):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
-    if name.startswith("pile") and name != "pile2d_limit":
+    seeds = [r for r in rows if str(r["point"]).startswith("seed")]
+    if name.endswith("_seeds") and name.startswith("pile"):
+        ax.plot([r["seed"] for r in seeds], [r["h_p_mm"] for r in seeds], "ko")
+        mean, sd = rows[-2]["h_p_mm"], rows[-1]["h_p_mm"]
+        ax.axhspan(mean - sd, mean + sd, color="0.85", label=f"mean ± sd = {mean:.1f} ± {sd:.1f} mm")
+        ax.set_xlabel("inlet seed")
+        ax.set_ylabel("h_p (mm)")
+    elif name.endswith("_seeds"):
+        for r in seeds:
+            ax.plot(range(1, 9), [r[f"t{k}"] for k in range(1, 9)], "-", color="0.6", lw=0.8)
+        ax.errorbar(range(1, 9), [rows[-2][f"t{k}"] for k in range(1, 9)], yerr=[rows[-1][f"t{k}"] for k in range(1, 9)],
+                    fmt="ko", capsize=3, label=f"mean ± sd over {len(seeds)} seeds")
+        ax.set_xlabel("filling time index k (t_k)")
+        ax.set_ylabel("t_k (s)")
+    elif name.startswith("pile") and name != "pile2d_limit":
         m, s = MEASURED_HP
         ax.axhspan(1000 * (m - s), 1000 * (m + s), color="0.85", label="measured 54 ± 2 mm")
         ax.axhline(1000 * m, color="k", lw=1)

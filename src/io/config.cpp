@@ -901,8 +901,22 @@ class Parser {
     if (auto pv = m.get("profile")) {
       const Map pm = pv->map();
       s.profile = pm.need("kind").choice({"flat", "power"});
-      if (s.profile == "power") s.profile_exponent = positive(pm.need("exponent"));
-      pm.done();
+      const auto ex = pm.get("exponent");
+      const auto pk = pm.get("peaking");
+      pm.done();  // a misspelt key is named before a missing one is asked for
+      if (s.profile == "flat" && (ex || pk)) pv->fail("'exponent' and 'peaking' belong to kind: power, not flat");
+      if (s.profile == "power") {
+        // `peaking` = 1/n runs continuously from the flat profile (0) to sharper ones: a diagnosis parameter.
+        if (ex && pk) pv->fail("give one of 'exponent' (n > 0) and 'peaking' (1/n >= 0), not both");
+        if (!ex && !pk) pv->fail("a power profile needs 'exponent' (n > 0) or 'peaking' (1/n >= 0; 0 is flat)");
+        if (ex) {
+          s.profile_exponent = positive(*ex);
+        } else if (const double q = non_negative(*pk); q == 0) {
+          s.profile = "flat";
+        } else {
+          s.profile_exponent = 1.0 / q;
+        }
+      }
     }
     if (auto st = m.get("start")) s.start = non_negative(*st);
     const auto ev = m.get("end");

@@ -530,7 +530,21 @@ TEST(SlotSource, ConfigErrorsNameTheKey) {
   EXPECT_TRUE(has(m, "sources.0.radius_distribution.max")) << m;
   EXPECT_EQ(message(kSlot2d), "(no error)");
   m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power}"));
-  EXPECT_TRUE(has(m, "sources.0.profile.exponent") && has(m, "missing")) << m;
+  EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "'exponent'") && has(m, "'peaking'")) << m;
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, exponent: 2, peaking: 0.5}"));
+  EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "not both")) << m;
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peaking: -0.5}"));
+  EXPECT_TRUE(has(m, "sources.0.profile.peaking")) << m;
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peakingg: 0.5}"));
+  EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "peakingg")) << m;
+  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: flat, exponent: 2}"));
+  EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "kind: power")) << m;
+  // peaking q = 1/n: 0.5 is the parabola (n = 2), 0 the flat profile.
+  const auto peaked = io::parse_case(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peaking: 0.5}"), "p.yaml");
+  EXPECT_EQ(peaked.sources[0].profile, "power");
+  EXPECT_DOUBLE_EQ(peaked.sources[0].profile_exponent, 2.0);
+  const auto flat = io::parse_case(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peaking: 0}"), "p.yaml");
+  EXPECT_EQ(flat.sources[0].profile, "flat");
   // 3-D: depth is required; from/to are [x, y].
   std::string three = replaced(kSlot2d, "dimension: 2", "dimension: 3");
   three = replaced(three, "domain: {lo: [-0.05, 0.0], hi: [0.05, 0.52]}",
