@@ -2,6 +2,7 @@
 """Estimated core-hours of every run of the paper's matrices (cases/README.md "Cost table").
 
     cases/tools/cost_table.py [--bin build/release/sandshot] [--rate-2d-pile R] [--rate-2d-chamber R] [--rate-3d R]
+                              [--rate-3d-pile R]
 
 core-hours = particle-steps / (measured particle-steps per second per core) / 3600, with
   particle-steps = N_mean x steps to the case's end time (`sandshot check` prints the steps; a pile that comes to
@@ -29,6 +30,8 @@ from make_chamber import PHI_BED, PHI_BED_3D, T8, areas, geometry  # noqa: E402
 RATE_2D_PILE = 3.8e6     # sand_pile_2d_fast W 0.5 mu_r 0.3: 3394 discs x 1,512,000 steps / 1343 s (study pile2d)
 RATE_2D_CHAMBER = 7.6e6  # chamber_2d_fast_2.0bar: 925,895 steps in 1028 s x N_full 8428 (the formula below), i.e. per full-chamber disc
 RATE_3D = 6.2e6          # million segment: 1,161,072 spheres in contact, 600 steps, 2 ranks (cases/tools/million_segment.py)
+RATE_3D_PILE = 1.3e6     # sand_pile_3d_small mu_r 0.2: 4663 spheres x 601,126 steps / 2157 s, on a machine running 3-4 such jobs
+                         # on its 2 cores (about half a core each): a free core is faster, so the 3-D pile figures are upper bounds
 
 
 def steps_to_end(bin_, case):
@@ -45,6 +48,7 @@ def main():
     ap.add_argument("--rate-2d-pile", type=float, default=RATE_2D_PILE)
     ap.add_argument("--rate-2d-chamber", type=float, default=RATE_2D_CHAMBER)
     ap.add_argument("--rate-3d", type=float, default=RATE_3D)
+    ap.add_argument("--rate-3d-pile", type=float, default=RATE_3D_PILE)
     a = ap.parse_args()
     rows = []
 
@@ -57,7 +61,7 @@ def main():
         add(f"cases/sand_pile/{case}.yaml", "12 (Table 2 grid)" if "fast" in case else "1 (calibrated point)",
             3400, a.rate_2d_pile, "fill 3399 discs + 1")
     for case, n in (("sand_pile_3d_small", 4663), ("sand_pile_3d_fast", 18653)):
-        add(f"cases/sand_pile/{case}.yaml", "3 (mu_r 0.2-0.4)", n, a.rate_3d, "fill")
+        add(f"cases/sand_pile/{case}.yaml", "3 (mu_r 0.2-0.4)", n, a.rate_3d_pile, "fill")
     for p, t8 in T8.items():
         for kind, R, dim, D in (("2d_fast", 0.0025, 2, None), ("2d", 0.001, 2, None), ("3d_fast", 0.0025, 3, 0.025),
                                 ("3d_million", 0.001, 3, 0.032)):
