@@ -21,7 +21,8 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
     pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
     chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
     *_seeds        inlet-noise ensembles (sources.0.seed = 1..N) of chamber_2d_mini, the default case, the small
-                   2-D pile and the fast 2.0 bar shot: collect adds the mean and sd over the seeds
+                   2-D pile and the fast 2.0 bar shot: collect adds the mean and sd over the seeds; the *_E17G_seeds
+                   twins use the paper's E = 17 GPa (fast vs paper E at the same R, W and seeds)
 """
 import argparse
 import csv
@@ -70,11 +71,16 @@ def studies():
                        [f"interactions.0.friction={mu}"]))
     s["chamber2d"] = (None, ch)
     # Inlet-noise ensembles: the same case with seeds 1..N of its source (the spread of every observable).
-    for name, case, n in (("chamber2d_mini_seeds", "cases/disamatic/chamber_2d_mini.yaml", 8),
-                          ("default_seeds", "cases/default.yaml", 8),
-                          ("pile2d_small_seeds", "cases/sand_pile/sand_pile_2d_small.yaml", 8),
-                          ("chamber2d_fast_seeds", "cases/disamatic/chamber_2d_fast_2.0bar.yaml", 4)):
-        s[name] = (case, [(f"seed{k}", {"seed": k}, [f"sources.0.seed={k}"]) for k in range(1, n + 1)])
+    # The *_E17G_ twins run the same case with the paper's E = 17 GPa (Table 2): what the fast preset's reduced E
+    # alone changes, at the same R, W and seeds.
+    paper_e = ["materials.sand.youngs_modulus=1.7e10"]
+    for name, case, n, extra in (("chamber2d_mini_seeds", "cases/disamatic/chamber_2d_mini.yaml", 8, []),
+                                 ("chamber2d_mini_E17G_seeds", "cases/disamatic/chamber_2d_mini.yaml", 8, paper_e),
+                                 ("default_seeds", "cases/default.yaml", 8, []),
+                                 ("pile2d_small_seeds", "cases/sand_pile/sand_pile_2d_small.yaml", 8, []),
+                                 ("pile2d_small_E17G_seeds", "cases/sand_pile/sand_pile_2d_small.yaml", 4, paper_e),
+                                 ("chamber2d_fast_seeds", "cases/disamatic/chamber_2d_fast_2.0bar.yaml", 4, [])):
+        s[name] = (case, [(f"seed{k}", {"seed": k}, [f"sources.0.seed={k}"] + extra) for k in range(1, n + 1)])
     return s
 
 
