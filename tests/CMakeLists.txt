@@ -176,8 +176,8 @@ set_tests_properties(diagnose_smoke PROPERTIES LABELS diagnose TIMEOUT 900 ENVIR
 # 2 cores. Its second draw (bridge range 0.22, beyond the detection limit) got "not explained by the
 # catalogue" when run with --cases 2 (2026-12-13): a known failure of issue 6, in the long test's table.
 # The runs are deterministic (fixed seeds, fixed rank count), so this subset repeats exactly.
-# long: fifteen withheld cases, three of each of the five effects of the catalogue, a null case and an
-# out-of-catalogue change (particle friction 0.5 -> 0.2), hit rate >= 80 % with at least four detectable cases.
+# long: twelve withheld cases over the four effects of the catalogue, a null case and an out-of-catalogue
+# change (particle friction 0.5 -> 0.2), hit rate >= 80 % with at least four detectable cases.
 set(_diag_obs "t1_robust,t2_robust,t3_robust,t4_robust,t5_robust,t6_robust,t7_robust,t8_robust,front_t2,front_t4,front_t6")
 add_test(NAME diagnose_withheld_ci
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
@@ -191,7 +191,7 @@ add_test(NAME diagnose_withheld_long
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
                  --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml
                  --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_mini.yaml --work diagnose_withheld_long
-                 --cases 15 --seed 7 --null --out-of-catalogue interactions.0.friction=0.2
+                 --cases 12 --seed 7 --null --out-of-catalogue interactions.0.friction=0.2
                  --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 0.8 --min-detectable 4
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(diagnose_withheld_long PROPERTIES LABELS "diagnose;long" TIMEOUT 14400 ENVIRONMENT "${_ckpt_env}")

@@ -30,13 +30,3 @@ effects:
     description: cohesion acting beyond contact (liquid bridges of the bentonite-water binder), rupture gap / R_eq
     set: ["interactions.0.bridge_range={value}"]
     parameter: {name: rupture_gap, unit: "1", prior: [0, 0.3], baseline: 0}
-  inlet_profile:
-    description: >-
-      a non-uniform inflow speed across the slot (sand sheared against the slot's walls moves slower there
-      than at its centre); the case assumes the paper's uniform speed. Power profile u(s) = U (n+1)/n
-      (1 - |2s/W - 1|^n) at the same mass rate, parametrised by its peaking q = 1/n: 0 is the uniform inflow,
-      2 (n = 0.5) a sharply peaked one; a CHOICE of prior, not measured for a DISAMATIC slot. Not a material
-      effect: it moves where in the chamber the sand lands first, so the filling times and the fronts respond
-      to it (on this case n = 2 and n = 0.5 moved them by sqrt(sum z^2) = 8.7 and 17.6 single-run sd, cases/README.md)
-    set: ["sources.0.profile={kind: power, peaking: {value}}"]
-    parameter: {name: peaking, unit: "1", prior: [0, 2], baseline: 0}
