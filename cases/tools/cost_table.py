@@ -24,12 +24,12 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
-from make_chamber import PHI_BED, PHI_BED_3D, T8, areas, geometry  # noqa: E402
+from make_chamber import PHI_BED, PHI_BED_3D, RATE_PER_CORE, T8, areas, geometry  # noqa: E402
 
 # Measured rates (particle-steps / s / core), 2026-12-13, this VM:
 RATE_2D_PILE = 3.8e6     # sand_pile_2d_fast W 0.5 mu_r 0.3: 3394 discs x 1,512,000 steps / 1343 s (study pile2d)
 RATE_2D_CHAMBER = 7.6e6  # chamber_2d_fast_2.0bar: 925,895 steps in 1028 s x N_full 8428 (the formula below), i.e. per full-chamber disc
-RATE_3D = 6.2e6          # million segment: 1,161,072 spheres in contact, 600 steps, 2 ranks (cases/tools/million_segment.py)
+RATE_3D = RATE_PER_CORE  # 6.2e6, million segment: 1,161,072 spheres in contact, 600 steps, 2 ranks (make_chamber's headline cost)
 RATE_3D_PILE = 1.3e6     # sand_pile_3d_small mu_r 0.2: 4663 spheres x 601,126 steps / 2157 s, on a machine running 3-4 such jobs
                          # on its 2 cores (about half a core each): a free core is faster, so the 3-D pile figures are upper bounds
 

@@ -114,16 +114,18 @@ def run(cmd, log):
 
 
 def log_times(path, wall):
-    """The engine's own timings from log.txt (the last run in it): the loop, each checkpoint write, and the rest of the
-    wall time (process start, reading the data file or the checkpoint, the first neighbour build, teardown)."""
+    """The engine's own timings from log.txt (the last run in it): the loop, each checkpoint written in it, the steps
+    alone (loop less checkpoints) and the rest of the wall time (process start, reading the data file or the
+    checkpoint, the first neighbour build, teardown)."""
     text = open(path).read()
     loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text)
     last_run = text[text.rfind("sandshot "):] if "sandshot " in text else text
     ckpt = [float(v) for v in re.findall(r"checkpoint \([^)]*\) at step \d+: \S+ \(([0-9.eE+-]+) s\)", last_run)]
     loop_s, procs, steps, atoms = (float(loops[-1][0]), int(loops[-1][1]), int(loops[-1][2]), int(loops[-1][3]))
-    return {"loop_s": loop_s, "loop_steps": steps, "particles_at_end": atoms,
-            "particle_steps_per_s_per_core": atoms * steps / (loop_s * procs),
-            "checkpoint_write_s": ckpt, "other_s": wall - loop_s - sum(ckpt)}
+    steps_s = loop_s - sum(ckpt)  # the loop time includes the checkpoints written inside it
+    return {"loop_s": loop_s, "steps_s": steps_s, "loop_steps": steps, "particles_at_end": atoms,
+            "particle_steps_per_s_per_core": atoms * steps / (steps_s * procs),
+            "checkpoint_write_s": ckpt, "other_s": wall - loop_s}
 
 
 def main():

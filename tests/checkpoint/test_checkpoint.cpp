@@ -178,6 +178,19 @@ std::string error_of(F&& f) {
   return "(no error)";
 }
 
+// Copy `good` to `bad` with one bit flipped in the first occurrence of `value`'s bytes (rank 0 only; the
+// caller synchronises). Returns whether the value was found.
+bool copy_with_flipped_double(const std::string& good, const std::string& bad, double value) {
+  std::ifstream in(good, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string needle(sizeof(double), '\0');
+  std::memcpy(needle.data(), &value, sizeof(double));
+  const auto at = bytes.find(needle);
+  if (at != std::string::npos) bytes[at] = static_cast<char>(bytes[at] ^ 0x01);
+  std::ofstream(bad, std::ios::binary) << bytes;
+  return at != std::string::npos;
+}
+
 }  // namespace
 
 TEST(Checkpoint, CaseExercisesCohesionRollingAndMovingRemovableWalls) {
@@ -301,17 +314,8 @@ TEST(Checkpoint, CorruptDataFailsTheChecksum) {
   engine::SimulationState saved;
   const std::string good = run_with_checkpoint(cfg, dir, nullptr, &saved);
   const std::string bad = dir + "/corrupt.h5";
-  if (my_rank() == 0) {
-    // Find the bytes of one particle's radius in the file and change them.
-    std::ifstream in(good, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const double r = saved.particles.n_local ? saved.particles.mass[0] : 0.0;
-    std::string needle(sizeof(double), '\0');
-    std::memcpy(needle.data(), &r, sizeof(double));
-    const auto at = bytes.find(needle);
-    if (at != std::string::npos) bytes[at] = static_cast<char>(bytes[at] ^ 0x01);
-    std::ofstream(bad, std::ios::binary) << bytes;
-  }
+  if (my_rank() == 0)  // one particle's mass
+    copy_with_flipped_double(good, bad, saved.particles.n_local ? saved.particles.mass[0] : 0.0);
   MPI_Barrier(MPI_COMM_WORLD);
   if (saved.particles.n_local == 0 && n_ranks() == 1) GTEST_SKIP() << "no particle on this single rank to corrupt";
   const std::string msg = error_of([&] { io::read_checkpoint(bad, cfg, MPI_COMM_WORLD); });
@@ -330,17 +334,8 @@ TEST(Checkpoint, VerificationCatchesCorruptContactHistory) {
   const std::string bad = dir + "/corrupt_history.h5";
   int flipped = 0;
   if (my_rank() == 0 && !saved.records.history.empty()) {
-    std::ifstream in(good, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     const double t = saved.records.history[0].tangential.x();
-    std::string needle(sizeof(double), '\0');
-    std::memcpy(needle.data(), &t, sizeof(double));
-    const auto at = t != 0.0 ? bytes.find(needle) : std::string::npos;
-    if (at != std::string::npos) {
-      bytes[at] = static_cast<char>(bytes[at] ^ 0x01);
-      flipped = 1;
-    }
-    std::ofstream(bad, std::ios::binary) << bytes;
+    flipped = t != 0.0 && copy_with_flipped_double(good, bad, t) ? 1 : 0;
   }
   MPI_Bcast(&flipped, 1, MPI_INT, 0, MPI_COMM_WORLD);
   ASSERT_EQ(flipped, 1) << "rank 0's first contact record has no nonzero tangential spring to corrupt";

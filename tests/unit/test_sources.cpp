@@ -529,21 +529,24 @@ TEST(SlotSource, ConfigErrorsNameTheKey) {
                        "radius_distribution: {kind: lognormal, median: 0.001, sigma: 0.2, min: 0.002, max: 0.003}"));
   EXPECT_TRUE(has(m, "sources.0.radius_distribution.max")) << m;
   EXPECT_EQ(message(kSlot2d), "(no error)");
-  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power}"));
+  const auto with_profile = [](const std::string& profile) {
+    return replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: " + profile);
+  };
+  m = message(with_profile("{kind: power}"));
   EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "'exponent'") && has(m, "'peaking'")) << m;
-  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, exponent: 2, peaking: 0.5}"));
+  m = message(with_profile("{kind: power, exponent: 2, peaking: 0.5}"));
   EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "not both")) << m;
-  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peaking: -0.5}"));
+  m = message(with_profile("{kind: power, peaking: -0.5}"));
   EXPECT_TRUE(has(m, "sources.0.profile.peaking")) << m;
-  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peakingg: 0.5}"));
+  m = message(with_profile("{kind: power, peakingg: 0.5}"));
   EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "peakingg")) << m;
-  m = message(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: flat, exponent: 2}"));
+  m = message(with_profile("{kind: flat, exponent: 2}"));
   EXPECT_TRUE(has(m, "sources.0.profile") && has(m, "kind: power")) << m;
   // peaking q = 1/n: 0.5 is the parabola (n = 2), 0 the flat profile.
-  const auto peaked = io::parse_case(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peaking: 0.5}"), "p.yaml");
+  const auto peaked = io::parse_case(with_profile("{kind: power, peaking: 0.5}"), "p.yaml");
   EXPECT_EQ(peaked.sources[0].profile, "power");
   EXPECT_DOUBLE_EQ(peaked.sources[0].profile_exponent, 2.0);
-  const auto flat = io::parse_case(replaced(kSlot2d, "    seed: 7", "    seed: 7\n    profile: {kind: power, peaking: 0}"), "p.yaml");
+  const auto flat = io::parse_case(with_profile("{kind: power, peaking: 0}"), "p.yaml");
   EXPECT_EQ(flat.sources[0].profile, "flat");
   // 3-D: depth is required; from/to are [x, y].
   std::string three = replaced(kSlot2d, "dimension: 2", "dimension: 3");
