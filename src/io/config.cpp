@@ -1236,6 +1236,14 @@ void apply_override(YAML::Node& root, const Override& o, Source& src) {
     const std::string& seg = segments[i];
     const bool last = i + 1 == segments.size();
     YAML::Node next;
+    if (cur.IsSequence() && seg == "+") {
+      // "walls.+={...}" appends: an effect can add a wall or an interaction without knowing how many exist.
+      if (!last) bad("'+' (append) must be the last segment of the path");
+      path = join(path, std::to_string(cur.size()));
+      record(path);
+      cur.push_back(value);
+      return;
+    }
     if (cur.IsSequence()) {
       std::size_t idx = 0;
       const auto [end, ec] = std::from_chars(seg.data(), seg.data() + seg.size(), idx);

@@ -7,17 +7,23 @@
 //    than that gap, feels F0 / 2 at once and closes (so the cutoff and ghost layer cover the range);
 //    beyond rupture or with bridge_range 0 nothing acts; a sphere below a ceiling at half the rupture
 //    gap rises into contact when F0 / 2 > m g and falls when F0 / 2 < m g.
+//  - front and back walls (the 3-D catalogue's front_back_walls, applied with its own --set lines to the
+//    3-D mini chamber): a sphere pressed on the front wall by gravity along -z and launched along x slides
+//    with v = v0 - mu g t (mu the effect's parameter) until it rolls; frictionless walls leave v0.
 // (Particle-wall JKR pull-off and rolling resistance at walls: test_cohesion_energy.cpp
 // Cohesion.SphereUnderCeilingStaysOrFalls, test_rolling_sliding.cpp RollingSliding.*StoppedByRollingResistance.)
 #include "sim_helpers.hpp"
 
+#include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/effects/air_drag.hpp>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 using sandshot::Vec3;
 using sandshot::testing::make_sim;
@@ -237,4 +243,42 @@ TEST(LiquidBridge, SphereBelowCeilingRisesOrFalls) {
   std::printf("[LiquidBridge wall] F0 = 4 m g: final gap %.3e m; F0 = 1.5 m g: final gap %.3e m (s_r = %.1e m)\n", rises, falls, 0.1 * kR);
   EXPECT_LT(rises, 0.0);        // in contact (held by the pull-off 4 m g)
   EXPECT_GT(falls, 10 * kR);    // free fall over 0.05 s: 12 mm
+}
+
+namespace {
+// x velocity after t of a sphere (R = 2 mm) launched at 1 m/s along x while resting on the front wall of
+// chamber_3d_mini.yaml made by effects_3d_mini.yaml's front_back_walls at friction mu (gravity along -z).
+double slide_on_front_wall(double mu, double t, int* walls, bool* z_periodic) {
+  const std::string dir = std::string(SANDSHOT_SOURCE_DIR) + "/cases/disamatic/";
+  const auto catalogue = sandshot::diagnose::load_catalogue(dir + "effects_3d_mini.yaml");
+  const sandshot::diagnose::EffectSpec* effect = nullptr;
+  for (const auto& e : catalogue.effects)
+    if (e.name == "front_back_walls") effect = &e;
+  if (!effect) throw std::runtime_error("effects_3d_mini.yaml has no front_back_walls");
+  std::vector<sandshot::io::Override> sets;
+  for (const auto& s : sandshot::diagnose::effect_sets(*effect, mu)) sets.push_back(sandshot::io::parse_override(s));
+  for (const char* s : {"sources=[]", "gravity=[0, 0, -9.82]", "time.end=1",
+                        "particles=[{type: list, material: sand, radius: 0.002, positions: [[0.03, 0.06, 0.002]], velocities: [[1, 0, 0]]}]"})
+    sets.push_back(sandshot::io::parse_override(s));
+  auto config = sandshot::io::load_case(dir + "chamber_3d_mini.yaml", sets);
+  *walls = static_cast<int>(config.walls.size());
+  *z_periodic = config.domain.periodic[2];
+  sandshot::engine::Simulation sim(std::move(config), MPI_COMM_WORLD);
+  sim.run_steps(static_cast<long>(std::ceil(t / sim.dt())));
+  return state_of(sim, 0).v.x();
+}
+}  // namespace
+
+TEST(FrontBackWalls, SphereSlidesWithTheEffectsFriction) {
+  constexpr double kMu = 0.3, kT = 0.05, kGz = 9.82;  // rolling starts at 2 v0 / (7 mu g) = 0.097 s
+  int walls = 0;
+  bool z_periodic = true;
+  const double v_rough = slide_on_front_wall(kMu, kT, &walls, &z_periodic);
+  EXPECT_EQ(walls, 19);  // the chamber's 17 and the two planes
+  EXPECT_FALSE(z_periodic);
+  const double v_smooth = slide_on_front_wall(0.0, kT, &walls, &z_periodic);
+  std::printf("[FrontBackWalls] mu %.2f: v(%.3f s) = %.5f m/s (Coulomb %.5f); mu 0: %.6f\n", kMu, kT, v_rough,
+              1.0 - kMu * kGz * kT, v_smooth);
+  EXPECT_NEAR(v_rough, 1.0 - kMu * kGz * kT, 1e-3);  // measured: 0.85270 against 0.85270
+  EXPECT_NEAR(v_smooth, 1.0, 1e-6);
 }

@@ -424,6 +424,26 @@ TEST(ConfigOverrides, ScalarVectorAndSequenceIndex) {
   EXPECT_EQ(c.particles[0].positions[1], Vec3(0.03, 0.02, 0.01));
 }
 
+// "+" appends to a sequence (how a catalogue effect adds walls and an interaction); it must end the path,
+// and the appended entry is validated like the file's own, its errors naming the --set.
+TEST(ConfigOverrides, PlusAppendsToASequence) {
+  const CaseConfig c = parse_case(kCase, "case.yaml",
+                                  {parse_override("materials.glass={youngs_modulus: 6e10, poisson_ratio: 0.2, density: 2500}"),
+                                   parse_override("interactions.+={materials: [sand, glass], restitution: 0.3, friction: 0.25}"),
+                                   parse_override("walls.+={type: plane, name: front, point: [0, 0, 0], normal: [0, 0, 1], material: glass}"),
+                                   parse_override("walls.+={type: plane, name: back, point: [0, 0, 0.1], normal: [0, 0, -1], material: glass}")});
+  ASSERT_EQ(c.interactions.size(), 3u);
+  EXPECT_DOUBLE_EQ(c.interactions[2].input.friction, 0.25);
+  ASSERT_EQ(c.walls.size(), 5u);
+  EXPECT_EQ(c.walls[3].wall.name, "front");
+  EXPECT_EQ(c.walls[4].wall.name, "back");
+  EXPECT_EQ(c.walls[4].wall.primitives[0].normal, Vec3(0, 0, -1));
+  EXPECT_EQ(c.walls[4].wall.material, c.material_index("glass"));
+  expect_contains(error_of(kCase, {{"walls.+.material", "steel"}}), {"--set walls.+.material", "must be the last segment"});
+  expect_contains(error_of(kCase, {{"walls.+", "{type: plane, point: [0, 0, 0], normal: [0, 0, 1], material: glas}"}}),
+                  {"--set walls.+", "glas"});
+}
+
 TEST(ConfigOverrides, KnownKeysAbsentFromTheFile) {
   const std::string no_neighbor = edit(kCase, "neighbor: {skin: 0.0002}\n", "");
   const CaseConfig c = parse_case(no_neighbor, "case.yaml", {{"neighbor.skin", "0.001"}, {"time.force_dt", "true"}});
