@@ -30,3 +30,15 @@ effects:
     description: cohesion acting beyond contact (liquid bridges of the bentonite-water binder), rupture gap / R_eq
     set: ["interactions.0.bridge_range={value}"]
     parameter: {name: rupture_gap, unit: "1", prior: [0, 0.3], baseline: 0}
+  size_distribution:
+    description: >-
+      a particle size distribution instead of the monodisperse R = 2 mm: lognormal radii, median 2 mm,
+      the sd of ln r the parameter, truncated to 1-4 mm (a CHOICE of prior 0-0.3: sieved foundry sands have
+      a geometric sd of the grain size of ~1.3-1.6, i.e. sigma_ln ~0.25-0.45, but these coarse-grained 2 mm
+      particles stand for parcels of grains, whose spread is smaller). The slot injects a distribution by
+      random parking (cases/README.md "type: slot"), so the sizes delivered are those drawn; the time
+      step follows the smallest radius (1 mm), 2.5x the base model's steps. At sigma 0 the effect is
+      the base model's radius with parked instead of lattice rows (the diagnosis takes the base runs for
+      it; 2 seeds differed from the base by at most 2.2 single-run sd per time, measured 2026-12-13)
+    set: ["sources.0.radius=~", "sources.0.radius_distribution={kind: lognormal, median: 0.002, sigma: {value}, min: 0.001, max: 0.004}", "neighbor.max_radius=0.004"]
+    parameter: {name: sigma_ln_r, unit: "1", prior: [0, 0.3], baseline: 0}

@@ -35,6 +35,7 @@ double draw_radius(SplitMix64& rng, const io::RadiusDistribution& d, double fixe
 
 double radius_moment(const io::RadiusDistribution& d, double fixed, int k) {
   if (d.kind == "uniform") return (std::pow(d.max, k + 1) - std::pow(d.min, k + 1)) / ((k + 1) * (d.max - d.min));
+  if (d.kind == "lognormal" && d.sigma == 0) return std::pow(d.median, k);
   if (d.kind == "lognormal") {
     const auto Phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
     const double a = std::log(d.min / d.median) / d.sigma, b = std::log(d.max / d.median) / d.sigma;
@@ -248,6 +249,17 @@ SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_confi
                                   : 4.0 / 3.0 * M_PI * radius_moment(c_.radius_distribution, c_.radius, 3);
   r_lattice_ = c_.max_radius();
   h_ = dimension_ == 2 ? kSqrt3 * r_lattice_ : std::sqrt(8.0 / 3.0) * r_lattice_;
+  // A lattice of the largest radius holds E[r^2] / max^2 of the stream's area (57 % of the count
+  // delivered for a lognormal sigma 0.3, max 2 x median, on chamber_2d_mini), and skipping blocked points
+  // of a row packed with drawn radii favours small ones (E[r^2] delivered 0.82 median^2 against the
+  // distribution's 1.17). In 2-D, rows of a distribution are therefore parked (park_row), spaced as a
+  // hexagonal lattice of the mean radius.
+  parked_ = dimension_ == 2 && c_.radius_distribution.kind != "none";
+  if (parked_) {
+    h_ = kSqrt3 * radius_moment(c_.radius_distribution, c_.radius, 1);
+    profile_max_ = 0;
+    for (int k = 0; k <= 1000; ++k) profile_max_ = std::max(profile_max_, profile_factor(c_, k / 1000.0));
+  }
   const Vec3& d = c_.direction;
   if (dimension_ == 2) {
     a1_ = Vec3(-d.y(), d.x(), 0.0);
@@ -317,13 +329,15 @@ void SlotSource::save(engine::Simulation& sim) const {
                                             static_cast<double>(target_),
                                             t_row_,
                                             u_row_,
-                                            retry_ ? 1.0 : 0.0};
+                                            retry_ ? 1.0 : 0.0,
+                                            pending_r_};
 }
 
 void SlotSource::attach(engine::Simulation& sim) {
   auto& extra = sim.extra_state();
   const auto it = extra.find("source." + c_.name);
-  if (it != extra.end() && it->second.size() == 10) {  // continuing a checkpoint
+  // continuing a checkpoint (10 entries: written before parking existed, nothing pending)
+  if (it != extra.end() && (it->second.size() == 10 || it->second.size() == 11)) {
     const auto& s = it->second;
     injected_ = static_cast<std::size_t>(s[0]);
     rng_.state = (static_cast<std::uint64_t>(s[1]) << 32) | static_cast<std::uint64_t>(s[2]);
@@ -334,6 +348,7 @@ void SlotSource::attach(engine::Simulation& sim) {
     t_row_ = s[7];
     u_row_ = s[8];
     retry_ = s[9] != 0.0;
+    pending_r_ = s.size() > 10 ? s[10] : 0.0;
     restore_pending(sim, c_.name);
   } else {
     save(sim);
@@ -397,7 +412,76 @@ std::vector<Vec3> SlotSource::retry_points(long k) const {
   return out;
 }
 
+bool SlotSource::park_row(engine::Simulation& sim, double advance) {
+  if (target_ <= injected_) return false;
+  const std::size_t want = target_ - injected_;
+  const double R = r_lattice_, tol = 1e-3 * R;
+  const Vec3 o = c_.from + (R + advance) * c_.direction;  // the layer: R (the largest radius) inside the slot
+  const Vec3 normal(-es_.y(), es_.x(), 0.0);
+  // Particles near the layer, from every rank (s across the slot, offset from the layer, radius), where
+  // they will be at the next step's rebuild; every rank then parks the same particles (shared stream).
+  const double dt = sim.dt();
+  const auto& p = sim.particles();
+  std::vector<double> mine;
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    const Vec3 x = p.x[i] + dt * p.v[i];
+    const double off = (x - o).dot(normal), s = (x - o).dot(es_), reach = p.radius[i] + R;
+    if (std::abs(off) < reach && s > -reach && s < width_ + reach) mine.insert(mine.end(), {s, off, p.radius[i]});
+  }
+  int count = static_cast<int>(mine.size()), ranks = 1;
+  MPI_Comm_size(sim.comm(), &ranks);
+  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
+  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.comm());
+  for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
+  std::vector<double> near(static_cast<std::size_t>(displs.back() + counts.back()));
+  MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, near.data(), counts.data(), displs.data(), MPI_DOUBLE, sim.comm());
+  const auto free_at = [&](double s, double r, const std::vector<engine::ParticleSeed>& placed) {
+    for (std::size_t j = 0; j + 2 < near.size(); j += 3) {
+      const double ds = s - near[j], reach = r + near[j + 2] - tol;
+      if (ds * ds + near[j + 1] * near[j + 1] < reach * reach) return false;
+    }
+    for (const auto& q : placed) {
+      const double ds = s - (q.x - o).dot(es_), reach = r + q.radius - tol;
+      if (std::abs(ds) < reach) return false;
+    }
+    return true;
+  };
+  constexpr int kAttempts = 40;  // positions tried per particle and call before it waits for the next step
+  std::vector<engine::ParticleSeed> seeds;
+  const double t = sim.time();
+  bool short_row = false;
+  while (seeds.size() < want) {
+    const double r = pending_r_ > 0 ? pending_r_ : draw_radius(rng_, c_.radius_distribution, c_.radius);
+    bool placed = false;
+    for (int a = 0; a < kAttempts && !placed && width_ > 2 * r; ++a) {
+      const double s = r + (width_ - 2 * r) * rng_.uniform();
+      if (rng_.uniform() * profile_max_ > profile_factor(c_, s / width_)) continue;  // flux across the slot follows u(s)
+      if (!free_at(s, r, seeds)) continue;
+      engine::ParticleSeed sd;
+      sd.x = o + s * es_;
+      sd.radius = r;
+      sd.v = draw_velocity(rng_, t, s);
+      sd.material = material_;
+      seeds.push_back(sd);
+      placed = true;
+    }
+    if (!placed) {
+      pending_r_ = r;  // this radius goes first next time: the sizes delivered stay those drawn
+      short_row = true;
+      break;
+    }
+    pending_r_ = 0;
+  }
+  if (!seeds.empty()) {
+    sim.add_particles(seeds);
+    added_now_.insert(added_now_.end(), seeds.begin(), seeds.end());
+    injected_ += seeds.size();
+  }
+  return short_row;
+}
+
 bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool retry) {
+  if (parked_) return park_row(sim, advance);
   if (target_ <= injected_) return false;  // no credit: nothing to place in this row
   const std::size_t want = target_ - injected_;
   std::vector<Vec3> pts = retry ? retry_points(k) : row_points(k);

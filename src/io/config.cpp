@@ -811,12 +811,17 @@ class Parser {
     if (d.kind == "lognormal") {
       d.median = positive(m.need("median"));
       const Value sv = m.need("sigma");
-      d.sigma = positive(sv);
-      // The truncation interval must hold a fair share of the distribution (draws resample outside it).
-      const auto Phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
-      const double p = Phi(std::log(d.max / d.median) / d.sigma) - Phi(std::log(d.min / d.median) / d.sigma);
-      if (!(p >= 1e-3))
-        maxv.fail("[min, max] holds only " + std::to_string(p) + " of the lognormal's probability (at least 0.001 needed)");
+      // sigma 0 is every particle at the median: the monodisperse end of a size-distribution effect.
+      d.sigma = non_negative(sv);
+      if (d.sigma == 0) {
+        if (d.median < d.min || d.median > d.max) sv.fail("sigma 0 puts every radius at the median, which must lie in [min, max]");
+      } else {
+        // The truncation interval must hold a fair share of the distribution (draws resample outside it).
+        const auto Phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+        const double p = Phi(std::log(d.max / d.median) / d.sigma) - Phi(std::log(d.min / d.median) / d.sigma);
+        if (!(p >= 1e-3))
+          maxv.fail("[min, max] holds only " + std::to_string(p) + " of the lognormal's probability (at least 0.001 needed)");
+      }
     }
     m.done();
     return d;
@@ -1260,6 +1265,12 @@ void apply_override(YAML::Node& root, const Override& o, Source& src) {
       if (cur.IsScalar()) bad("'" + path + "' is a value, not a map");
       if (!cur.IsMap()) cur = YAML::Node(YAML::NodeType::Map);  // an empty section ("neighbor:") becomes a map
       path = join(path, seg);
+      if (last && value.IsNull()) {
+        // "key=~" removes the key (an effect replacing `radius` by `radius_distribution`).
+        if (!cur[seg].IsDefined()) bad("'" + path + "' is not in the case: nothing to remove");
+        cur.remove(seg);
+        return;
+      }
       if (last) {
         record(path);
         cur[seg] = value;

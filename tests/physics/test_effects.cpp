@@ -9,16 +9,22 @@
 //    gap rises into contact when F0 / 2 > m g and falls when F0 / 2 < m g.
 //  - front and back walls (the 3-D catalogue's front_back_walls, applied with its own --set lines to the
 //    3-D mini chamber): a sphere pressed on the front wall by gravity along -z and launched along x slides
-//    with v = v0 - mu g t (mu the effect's parameter) until it rolls; frictionless walls leave v0.
+//    with v = v0 - mu g t (mu the effect's parameter) until it rolls; frictionless walls leave v0;
+//  - a size distribution (the 2-D catalogue's size_distribution on chamber_2d_mini): its lines swap the
+//    slot's radius for the lognormal at the parameter, and the radii injected follow it (delivery at the
+//    rate and the sizes: test_sources.cpp SlotSource.DistributionIsDeliveredAtItsRateAndSizes).
 // (Particle-wall JKR pull-off and rolling resistance at walls: test_cohesion_energy.cpp
 // Cohesion.SphereUnderCeilingStaysOrFalls, test_rolling_sliding.cpp RollingSliding.*StoppedByRollingResistance.)
 #include "sim_helpers.hpp"
 
+#include <sandshot/cases/sources.hpp>
+#include <sandshot/cases/standard_hooks.hpp>
 #include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/effects/air_drag.hpp>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -246,17 +252,20 @@ TEST(LiquidBridge, SphereBelowCeilingRisesOrFalls) {
 }
 
 namespace {
+const sandshot::diagnose::EffectSpec& catalogue_effect(const sandshot::diagnose::Catalogue& catalogue, const std::string& name) {
+  for (const auto& e : catalogue.effects)
+    if (e.name == name) return e;
+  throw std::runtime_error(catalogue.file + " has no effect " + name);
+}
+
 // x velocity after t of a sphere (R = 2 mm) launched at 1 m/s along x while resting on the front wall of
 // chamber_3d_mini.yaml made by effects_3d_mini.yaml's front_back_walls at friction mu (gravity along -z).
 double slide_on_front_wall(double mu, double t, int* walls, bool* z_periodic) {
   const std::string dir = std::string(SANDSHOT_SOURCE_DIR) + "/cases/disamatic/";
   const auto catalogue = sandshot::diagnose::load_catalogue(dir + "effects_3d_mini.yaml");
-  const sandshot::diagnose::EffectSpec* effect = nullptr;
-  for (const auto& e : catalogue.effects)
-    if (e.name == "front_back_walls") effect = &e;
-  if (!effect) throw std::runtime_error("effects_3d_mini.yaml has no front_back_walls");
   std::vector<sandshot::io::Override> sets;
-  for (const auto& s : sandshot::diagnose::effect_sets(*effect, mu)) sets.push_back(sandshot::io::parse_override(s));
+  for (const auto& s : sandshot::diagnose::effect_sets(catalogue_effect(catalogue, "front_back_walls"), mu))
+    sets.push_back(sandshot::io::parse_override(s));
   for (const char* s : {"sources=[]", "gravity=[0, 0, -9.82]", "time.end=1",
                         "particles=[{type: list, material: sand, radius: 0.002, positions: [[0.03, 0.06, 0.002]], velocities: [[1, 0, 0]]}]"})
     sets.push_back(sandshot::io::parse_override(s));
@@ -281,4 +290,37 @@ TEST(FrontBackWalls, SphereSlidesWithTheEffectsFriction) {
               1.0 - kMu * kGz * kT, v_smooth);
   EXPECT_NEAR(v_rough, 1.0 - kMu * kGz * kT, 1e-3);  // measured: 0.85270 against 0.85270
   EXPECT_NEAR(v_smooth, 1.0, 1e-6);
+}
+
+TEST(SizeDistribution, CatalogueLinesGiveTheLognormalAndItsRadii) {
+  const std::string dir = std::string(SANDSHOT_SOURCE_DIR) + "/cases/disamatic/";
+  const auto catalogue = sandshot::diagnose::load_catalogue(dir + "effects_mini.yaml");
+  const auto& effect = catalogue_effect(catalogue, "size_distribution");
+  for (double sigma : {0.0, 0.3}) {
+    std::vector<sandshot::io::Override> sets;
+    for (const auto& s : sandshot::diagnose::effect_sets(effect, sigma)) sets.push_back(sandshot::io::parse_override(s));
+    sets.push_back(sandshot::io::parse_override("time.end=0.03"));
+    auto config = sandshot::io::load_case(dir + "chamber_2d_mini.yaml", sets);
+    const auto& d = config.sources[0].radius_distribution;
+    EXPECT_EQ(d.kind, "lognormal");
+    EXPECT_DOUBLE_EQ(d.sigma, sigma);
+    EXPECT_DOUBLE_EQ(d.median, 0.002);
+    sandshot::engine::Simulation sim(config, MPI_COMM_WORLD);
+    sandshot::cases::StandardCaseHooks hooks(config);
+    hooks.attach(sim);
+    while (sim.time() < 0.03) sim.step();
+    double lo = 1, hi = 0;
+    for (const auto& p : sim.gather()) lo = std::min(lo, p.radius), hi = std::max(hi, p.radius);
+    std::printf("[SizeDistribution] sigma %.1f: %zu injected, radii %.4e .. %.4e m\n", sigma, hooks.slots()[0]->injected(), lo, hi);
+    EXPECT_GT(hooks.slots()[0]->injected(), 50u);
+    if (sigma == 0) {
+      EXPECT_DOUBLE_EQ(lo, 0.002);
+      EXPECT_DOUBLE_EQ(hi, 0.002);
+    } else {
+      EXPECT_LT(lo, 0.002 * std::exp(-0.3));  // beyond one sd on both sides: really drawn
+      EXPECT_GT(hi, 0.002 * std::exp(0.3));
+      EXPECT_GE(lo, 0.001);
+      EXPECT_LE(hi, 0.004);
+    }
+  }
 }

@@ -444,6 +444,25 @@ TEST(ConfigOverrides, PlusAppendsToASequence) {
                   {"--set walls.+", "glas"});
 }
 
+// "key=~" removes a key, so an override can swap one alternative for another (radius for a distribution).
+TEST(ConfigOverrides, NullRemovesAKey) {
+  const std::string with_radius = kCase + "sources:\n  - {type: slot, material: sand, radius: 0.001, from: [0, 0.09], to: [0.02, 0.09], "
+                                          "depth: [0, 0.1], direction: [0, -1, 0], speed: {times: [0], values: [1]}, packing_fraction: 0.5, end: 0.1}\n";
+  const CaseConfig c = parse_case(with_radius, "case.yaml",
+                                  {parse_override("sources.0.radius=~"),
+                                   parse_override("sources.0.radius_distribution={kind: lognormal, median: 0.001, sigma: 0, min: 0.0005, max: 0.002}")});
+  EXPECT_EQ(c.sources[0].radius_distribution.kind, "lognormal");
+  EXPECT_DOUBLE_EQ(c.sources[0].radius_distribution.sigma, 0.0);
+  // without the removal both are given: the usual error
+  expect_contains(error_of(with_radius, {parse_override("sources.0.radius_distribution={kind: uniform, min: 0.0005, max: 0.002}")}),
+                  {"sources.0.radius_distribution", "not both"});
+  expect_contains(error_of(kCase, {parse_override("time.stop=~")}), {"--set time.stop=~", "nothing to remove"});
+  // sigma 0 needs the median inside [min, max]
+  expect_contains(error_of(with_radius, {parse_override("sources.0.radius=~"),
+                                         parse_override("sources.0.radius_distribution={kind: lognormal, median: 0.003, sigma: 0, min: 0.0005, max: 0.002}")}),
+                  {"sources.0.radius_distribution.sigma", "median"});
+}
+
 TEST(ConfigOverrides, KnownKeysAbsentFromTheFile) {
   const std::string no_neighbor = edit(kCase, "neighbor: {skin: 0.0002}\n", "");
   const CaseConfig c = parse_case(no_neighbor, "case.yaml", {{"neighbor.skin", "0.001"}, {"time.force_dt", "true"}});

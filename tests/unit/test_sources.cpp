@@ -562,10 +562,7 @@ TEST(SlotSource, ConfigErrorsNameTheKey) {
 }
 
 // (8) A restart from a saved state continues the injection bitwise.
-TEST(SlotSource, ContinuesExactlyFromSavedState) {
-  const std::string y = replaced(kSlot2d, "    seed: 7",
-                                 "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}") +
-                        "deterministic: true\n";
+void expect_continues_exactly(const std::string& y) {
   const auto cfg = io::parse_case(y, "slot.yaml");
   engine::Simulation a(cfg, MPI_COMM_WORLD);
   cases::StandardCaseHooks ha(cfg);
@@ -576,7 +573,7 @@ TEST(SlotSource, ContinuesExactlyFromSavedState) {
   const std::size_t at_save = sa_src.injected();
   ASSERT_GT(at_save, 0u);
   const auto state = a.export_state();
-  ASSERT_EQ(state.extra.at("source.shot").size(), 10u);
+  ASSERT_EQ(state.extra.at("source.shot").size(), 11u);
   engine::Simulation b(cfg, MPI_COMM_WORLD, state);
   cases::StandardCaseHooks hb(cfg);
   hb.attach(b);
@@ -598,6 +595,41 @@ TEST(SlotSource, ContinuesExactlyFromSavedState) {
     EXPECT_EQ(pa[i].x, pb[i].x) << "id " << pa[i].id;
     EXPECT_EQ(pa[i].v, pb[i].v) << "id " << pa[i].id;
   }
+}
+
+TEST(SlotSource, ContinuesExactlyFromSavedState) {
+  const std::string y = replaced(kSlot2d, "    seed: 7",
+                                 "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}") +
+                        "deterministic: true\n";
+  expect_continues_exactly(y);
+  // parked rows (a distribution), whose state includes the radius waiting for a position
+  expect_continues_exactly(replaced(y, "radius: 0.0025", "radius_distribution: {kind: lognormal, median: 0.0025, sigma: 0.3, min: 0.00125, max: 0.005}"));
+}
+
+// 2-D slot with a size distribution (parked rows): the stream delivers its rate, and the radii delivered
+// follow the distribution (a lattice of the largest radius, or skipping blocked points, would not).
+TEST(SlotSource, DistributionIsDeliveredAtItsRateAndSizes) {
+  const std::string y = replaced(replaced(replaced(kSlot2d, "radius: 0.0025",
+                                                   "radius_distribution: {kind: lognormal, median: 0.002, sigma: 0.3, min: 0.001, max: 0.004}"),
+                                          "packing_fraction: 0.8", "packing_fraction: 0.55"),
+                                 "    seed: 7", "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}");
+  const auto cfg = io::parse_case(y, "slot.yaml");
+  engine::Simulation run(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(run);
+  while (run.time() < 0.04) run.step();
+  const auto& src = *hooks.slots()[0];
+  const auto ps = run.gather();
+  double s2 = 0, s4 = 0;
+  for (const auto& p : ps) s2 += p.radius * p.radius, s4 += std::pow(p.radius, 4);
+  const double n = static_cast<double>(ps.size()), m2 = s2 / n, sd2 = std::sqrt(s4 / n - m2 * m2);
+  const double expect_m2 = cases::radius_moment(cfg.sources[0].radius_distribution, 0, 2);
+  if (sim_rank0())
+    std::printf("[parked slot] injected %zu of %.1f expected (deficit %zu); <r^2> %.4e against %.4e (se %.1e)\n", src.injected(),
+                src.expected(run.time()), src.deficit(), m2, expect_m2, sd2 / std::sqrt(n));
+  EXPECT_GT(n, 300);
+  EXPECT_GE(static_cast<double>(src.injected()), 0.97 * src.expected(run.time()));
+  EXPECT_NEAR(m2, expect_m2, 4 * sd2 / std::sqrt(n));
 }
 
 }  // namespace

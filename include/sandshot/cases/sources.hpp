@@ -92,7 +92,7 @@ class SlotSource {
   long rows() const { return rows_; }                   // rows (layers) placed so far
   long short_rows() const { return short_rows_; }       // rows that ended (next row due) short of their credit
   double row_spacing() const { return h_; }             // m, along the inflow
-  double lattice_radius() const { return r_lattice_; }  // m (the largest radius)
+  double lattice_radius() const { return r_lattice_; }  // m (the largest radius: the layer's distance from the slot)
   double slot_measure() const { return area_; }         // W (2-D, m) or W x depth (3-D, m^2)
   double mean_particle_measure() const { return mean_measure_; }  // <pi r^2> (2-D) or <4/3 pi r^3> (3-D)
   // n_dot(t) (1/s) and its integral from start to t.
@@ -109,12 +109,20 @@ class SlotSource {
   // Returns true when fewer points were free than the credit asked for.
   bool place_row(engine::Simulation& sim, long k, double advance, bool retry);
   std::vector<Vec3> retry_points(long k) const;
+  // 2-D with a radius distribution: each particle's radius is drawn first and then a free position
+  // for it is sought across the slot (random parking, profile-weighted), so neither a lattice of the
+  // largest radius caps the stream nor do blocked points favour the small radii (the size delivered is
+  // the size asked for). Returns true when the credit could not all be placed.
+  bool park_row(engine::Simulation& sim, double advance);
   void save(engine::Simulation& sim) const;
 
   io::SourceConfig c_;
   int material_ = 0;
   int dimension_ = 3;
   double width_ = 0, area_ = 0, mean_measure_ = 0, r_lattice_ = 0, h_ = 0;
+  bool parked_ = false;   // park_row instead of the lattice (2-D with a radius distribution)
+  double pending_r_ = 0;  // parking: the drawn radius still waiting for a free position (0: none)
+  double profile_max_ = 1;  // parking: the largest profile factor across the slot (rejection sampling)
   Vec3 es_ = Vec3::UnitX(), a1_ = Vec3::UnitX(), a2_ = Vec3::UnitZ();  // slot axis; transverse noise axes
   SplitMix64 rng_;
   std::size_t injected_ = 0, target_ = 0;
