@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -412,40 +413,65 @@ std::vector<Vec3> SlotSource::retry_points(long k) const {
   return out;
 }
 
-bool SlotSource::park_row(engine::Simulation& sim, double advance) {
-  if (target_ <= injected_) return false;
-  const std::size_t want = target_ - injected_;
-  const double R = r_lattice_, tol = 1e-3 * R;
-  const Vec3 o = c_.from + (R + advance) * c_.direction;  // the layer: R (the largest radius) inside the slot
-  const Vec3 normal(-es_.y(), es_.x(), 0.0);
-  // Particles near the layer, from every rank (s across the slot, offset from the layer, radius), where
-  // they will be at the next step's rebuild; every rank then parks the same particles (shared stream).
-  const double dt = sim.dt();
+std::vector<Vec3> SlotSource::near_layer(engine::Simulation& sim, const Vec3& o, const Vec3& normal) const {
+  // Where the particles will be at the next step's rebuild (after the drift), as slot coordinates
+  // (s across, offset from the layer, z), every rank's (a periodic z is unwrapped to both sides).
+  const double R = r_lattice_, dt = sim.dt();
   const auto& p = sim.particles();
+  const auto& dom = sim.config().domain;
+  const bool wrap_z = dimension_ == 3 && dom.periodic[2];
+  const double lz = dom.hi.z() - dom.lo.z(), zlo = dimension_ == 3 ? c_.depth[0] : 0.0, zhi = dimension_ == 3 ? c_.depth[1] : 0.0;
   std::vector<double> mine;
   for (std::size_t i = 0; i < p.n_local; ++i) {
-    const Vec3 x = p.x[i] + dt * p.v[i];
-    const double off = (x - o).dot(normal), s = (x - o).dot(es_), reach = p.radius[i] + R;
-    if (std::abs(off) < reach && s > -reach && s < width_ + reach) mine.insert(mine.end(), {s, off, p.radius[i]});
+    const Vec3 xi = p.x[i] + dt * p.v[i];
+    const double reach = p.radius[i] + R;
+    for (int w = wrap_z ? -1 : 0; w <= (wrap_z ? 1 : 0); ++w) {
+      Vec3 x = xi;
+      x.z() += w * lz;
+      const double off = (x - o).dot(normal), s = (x - o).dot(es_);
+      if (std::abs(off) >= reach || s < -reach || s > width_ + reach) continue;
+      if (dimension_ == 3 && (x.z() < zlo - reach || x.z() > zhi + reach)) continue;
+      mine.insert(mine.end(), {s, off, x.z(), p.radius[i]});
+    }
   }
   int count = static_cast<int>(mine.size()), ranks = 1;
   MPI_Comm_size(sim.comm(), &ranks);
   std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
   MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.comm());
   for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
-  std::vector<double> near(static_cast<std::size_t>(displs.back() + counts.back()));
-  MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, near.data(), counts.data(), displs.data(), MPI_DOUBLE, sim.comm());
-  const auto free_at = [&](double s, double r, const std::vector<engine::ParticleSeed>& placed) {
-    for (std::size_t j = 0; j + 2 < near.size(); j += 3) {
-      const double ds = s - near[j], reach = r + near[j + 2] - tol;
-      if (ds * ds + near[j + 1] * near[j + 1] < reach * reach) return false;
-    }
-    for (const auto& q : placed) {
-      const double ds = s - (q.x - o).dot(es_), reach = r + q.radius - tol;
-      if (std::abs(ds) < reach) return false;
-    }
-    return true;
-  };
+  std::vector<double> all(static_cast<std::size_t>(displs.back() + counts.back()));
+  MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, sim.comm());
+  std::vector<Vec3> out;  // (s, off, z) and the radius in a fourth slot: packed as pairs of Vec3
+  for (std::size_t j = 0; j + 3 < all.size(); j += 4) {
+    out.emplace_back(all[j], all[j + 1], all[j + 2]);
+    out.emplace_back(all[j + 3], 0.0, 0.0);
+  }
+  return out;
+}
+
+bool SlotSource::free_on_layer(const std::vector<Vec3>& near, const Vec3& o, const Vec3& x, double r,
+                               const std::vector<engine::ParticleSeed>& placed) const {
+  const double tol = 1e-3 * r_lattice_;
+  const double s = (x - o).dot(es_), z = x.z();
+  for (std::size_t j = 0; j + 1 < near.size(); j += 2) {
+    const Vec3& q = near[j];
+    const double ds = s - q.x(), dz = dimension_ == 3 ? z - q.z() : 0.0, reach = r + near[j + 1].x() - tol;
+    if (ds * ds + q.y() * q.y() + dz * dz < reach * reach) return false;
+  }
+  for (const auto& q : placed) {
+    const double reach = r + q.radius - tol;
+    if ((x - q.x).squaredNorm() < reach * reach) return false;
+  }
+  return true;
+}
+
+bool SlotSource::park_row(engine::Simulation& sim, double advance) {
+  if (target_ <= injected_) return false;
+  const std::size_t want = target_ - injected_;
+  const double R = r_lattice_;
+  const Vec3 o = c_.from + (R + advance) * c_.direction;  // the layer: R (the largest radius) inside the slot
+  const Vec3 normal(-es_.y(), es_.x(), 0.0);
+  const std::vector<Vec3> near = near_layer(sim, o, normal);  // the same on every rank: all park alike
   constexpr int kAttempts = 40;  // positions tried per particle and call before it waits for the next step
   std::vector<engine::ParticleSeed> seeds;
   const double t = sim.time();
@@ -456,7 +482,7 @@ bool SlotSource::park_row(engine::Simulation& sim, double advance) {
     for (int a = 0; a < kAttempts && !placed && width_ > 2 * r; ++a) {
       const double s = r + (width_ - 2 * r) * rng_.uniform();
       if (rng_.uniform() * profile_max_ > profile_factor(c_, s / width_)) continue;  // flux across the slot follows u(s)
-      if (!free_at(s, r, seeds)) continue;
+      if (!free_on_layer(near, o, o + s * es_, r, seeds)) continue;
       engine::ParticleSeed sd;
       sd.x = o + s * es_;
       sd.radius = r;
@@ -561,12 +587,64 @@ bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool
     sd.material = material_;
     seeds.push_back(sd);
   }
+  if (dimension_ == 3 && seeds.size() < want) {
+    // 3-D: a site blocked by a neighbour that the transverse noise moved a little is often free a
+    // fraction of R away: try positions around the blocked sites (in the profile's race order), across
+    // the seam of a periodic depth too. Measured on chamber_3d_mini.yaml to 0.05 s (1289 asked for):
+    // 898 delivered without; jitter 0.5 / 1.0 / 1.5 R with 12 tries 1026 / 1060 / 1058; with the seam
+    // 1108 (1.0 R, 12), 1130 (1.5 R, 24), 1138 (2-3 R, 48).
+    constexpr int kJitters = 24;
+    constexpr double kJitterRadius = 1.5;  // in R
+    const std::vector<Vec3> near = near_layer(sim, o, normal);
+    std::vector<std::pair<double, std::size_t>> jitter_order;
+    for (std::size_t q = 0; q < n; ++q)
+      if (blocked[q])
+        jitter_order.emplace_back(-std::log(rng_.uniform_open()) / std::max(profile_factor(c_, (pts[q] - o).dot(es_) / width_), 1e-12), q);
+    std::sort(jitter_order.begin(), jitter_order.end());
+    const double jitter = kJitterRadius * R;
+    const double depth = c_.depth[1] - c_.depth[0];
+    const bool wrap = wrap_z && std::abs(depth - lz) < 1e-9 * depth;  // the slot spans the whole periodic depth
+    for (const auto& [key, q] : jitter_order) {
+      if (seeds.size() == want) break;
+      for (int a = 0; a < kJitters; ++a) {
+        const double rho = jitter * std::sqrt(rng_.uniform()), phi = 2 * M_PI * rng_.uniform();
+        Vec3 x = pts[q] + rho * std::cos(phi) * es_ + Vec3(0, 0, rho * std::sin(phi));
+        const double s = (x - o).dot(es_);
+        if (s < R || s > width_ - R) continue;
+        if (wrap) {
+          if (x.z() < c_.depth[0]) x.z() += depth;
+          if (x.z() >= c_.depth[1]) x.z() -= depth;
+        } else if (x.z() < c_.depth[0] + R || x.z() > c_.depth[1] - R) {
+          continue;
+        }
+        if (!free_on_layer(near, o, x, R, seeds)) continue;
+        if (wrap) {
+          bool clash = false;
+          for (const auto& sd : seeds)
+            for (double w : {-depth, depth}) {
+              const Vec3 img = sd.x + Vec3(0, 0, w);
+              if ((x - img).squaredNorm() < (R + sd.radius) * (R + sd.radius)) clash = true;
+            }
+          if (clash) continue;
+        }
+        engine::ParticleSeed sd;
+        sd.x = x;
+        sd.radius = draw_radius(rng_, c_.radius_distribution, c_.radius);
+        sd.v = draw_velocity(rng_, t, s);
+        sd.material = material_;
+        seeds.push_back(sd);
+        break;
+      }
+    }
+  }
   if (!seeds.empty()) {
     sim.add_particles(seeds);
     added_now_.insert(added_now_.end(), seeds.begin(), seeds.end());
     injected_ += seeds.size();
   }
-  return short_row;
+  // 2-D: short when fewer points were free than asked for (a retry row's spacing rule may place fewer
+  // still; kept as it was when the 2-D references were measured); 3-D: short when fewer were placed.
+  return dimension_ == 3 ? seeds.size() < want : short_row;
 }
 
 }  // namespace sandshot::cases

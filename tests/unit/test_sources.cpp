@@ -240,6 +240,44 @@ sources:
   }
 }
 
+// A dense noisy 3-D stream in a periodic slice (the 3-D cases' inlet): with the paper's noise the FCC
+// sites of a layer are often blocked by grains of the last layer moved a little sideways; sites tried
+// again around the blocked ones (and across the periodic seam) carry most of the stream. Measured
+// 2026-12-13 on this setup to 0.04 s: 69.4 % delivered with the lattice sites alone, 87.0 % with the jitter.
+TEST(SlotSource, NoisyDenseStreamInAPeriodicSliceIsMostlyDelivered) {
+  const char* y = R"(
+dimension: 3
+domain: {lo: [-0.03, 0.0, 0.0], hi: [0.03, 0.25, 0.02], periodic: [false, false, true]}
+time: {end: 0.05, dt: auto, collision_steps: 10}
+gravity: [0, -9.81, 0]
+materials:
+  sand: {youngs_modulus: 5.88e8, poisson_ratio: 0.3, density: 2100}
+interactions:
+  - {materials: [sand, sand], restitution: 0.01, friction: 0.5}
+sources:
+  - {type: slot, name: shot, material: sand, radius: 0.002, from: [-0.012, 0.24], to: [0.012, 0.24], depth: [0, 0.02],
+     direction: [0, -1, 0], speed: {times: [0], values: [3.0]}, packing_fraction: 0.6,
+     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}, end: 1, seed: 3}
+)";
+  const auto cfg = io::parse_case(y, "slot3.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  const auto& src = *hooks.slots()[0];
+  double worst_overlap = 0;
+  long k = 0;
+  while (sim.time() < 0.04) {
+    sim.step();
+    if (++k % 20 == 0) worst_overlap = std::max(worst_overlap, sim.max_overlap_ratio());
+  }
+  const double delivered = static_cast<double>(src.injected()) / src.expected(sim.time());
+  if (sim.rank() == 0)
+    std::printf("[slot 3-D, phi 0.6, 3 m/s + noise, periodic] t = %.4f s: injected %zu of %.1f (%.3f), worst overlap/R %.2e\n",
+                sim.time(), src.injected(), src.expected(sim.time()), delivered, worst_overlap);
+  EXPECT_GT(delivered, 0.84);
+  EXPECT_LT(worst_overlap, 0.01);  // contacts of the noisy stream; an overlapping placement would be ~R
+}
+
 // (3) Velocity noise (seed paper Section 5.4): along N(0, 0.1) truncated at +-0.2 m/s, across uniform in +-1 m/s.
 TEST(SlotSource, NoiseStatistics) {
   const auto cfg = io::parse_case(
