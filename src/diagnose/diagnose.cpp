@@ -556,12 +556,17 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   std::vector<std::size_t> order(er.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return er[a].fit.chi2_held < er[b].fit.chi2_held; });
-  const std::size_t n_verify = std::min<std::size_t>(static_cast<std::size_t>(std::max(0, o.verify)), order.size());
+  // A fit at an end of its prior is never named (decide, rule (c)), so it is not re-run either: the
+  // re-runs go to the best fits inside their priors.
+  std::vector<std::size_t> verifiable;
+  for (std::size_t i : order)
+    if (!er[i].fit.at_prior_edge) verifiable.push_back(i);
+  const std::size_t n_verify = std::min<std::size_t>(static_cast<std::size_t>(std::max(0, o.verify)), verifiable.size());
   const bool gap_significant = chi2_survival(chi2_before, dof_before) < o.alpha;
   std::vector<RunRequest> vreq;
   if (gap_significant)
     for (std::size_t v = 0; v < n_verify; ++v) {
-      const auto& r = er[order[v]];
+      const auto& r = er[verifiable[v]];
       for (int k = 0; k < o.ensemble; ++k)
         for (const auto& q : add(r.spec->name + "/fit_seed" + std::to_string(k), effect_sets(*r.spec, r.fit.theta), k,
                                  r.spec->name + " fitted " + num(r.fit.theta) + " seed " + std::to_string(k)))
@@ -576,10 +581,10 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     const auto& b = er[order[1]];
     pair = fit_pair(a.surface, a.spec->off, b.surface, b.spec->off, base, comps, cal, floor);
     pair_name = a.spec->name + "+" + b.spec->name;
-    have_pair = true;
+    have_pair = !pair.at_prior_edge;  // an edge fit cannot be named: not re-run
     auto sets = effect_sets(*a.spec, pair.theta_a);
     for (const auto& s : effect_sets(*b.spec, pair.theta_b)) sets.push_back(s);
-    for (int k = 0; k < o.ensemble; ++k)
+    for (int k = 0; k < o.ensemble && have_pair; ++k)
       for (const auto& q : add("pair/fit_seed" + std::to_string(k), sets, k, pair_name + " fitted seed " + std::to_string(k)))
         vreq.push_back(q);
   }
@@ -594,7 +599,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   };
   std::vector<Candidate> candidates;
   for (std::size_t v = 0; v < n_verify && gap_significant; ++v) {
-    auto& r = er[order[v]];
+    auto& r = er[verifiable[v]];
     r.verified = true;
     r.verified_after = verified_gaps(o.ensemble);
     r.verified_chi2_cal = chi2_of(r.verified_after, cal, &r.verified_dof_cal);
