@@ -131,6 +131,10 @@ def collect(name, default_case, points, base):
         row = {"point": pname, **{k: v for k, v in params.items() if k != "case"}}
         if name.startswith("pile"):
             row["h_p_mm"] = 1000 * value(obs, "h_p")
+            # pile_arched: the discharge stopped before the box was full; runs from before the flag
+            # (2026-12-13) are judged by its main sign, a pile top below the rim.
+            arched = value(obs, "pile_arched")
+            row["arched"] = int(arched == 1 or (math.isnan(arched) and row["h_p_mm"] < 0))
             row["at_rest_s"] = value(obs, "at_rest_time")
             row["max_overlap_pct"] = 100 * value(obs, "max_overlap_ratio")
         else:
@@ -140,12 +144,13 @@ def collect(name, default_case, points, base):
         rows.append(row)
     os.makedirs(os.path.join(base, name), exist_ok=True)
     keys = list(rows[0].keys())
-    if name.endswith("_seeds"):  # the ensemble's mean and sample sd over the seeds that ran (NaNs left out)
+    if name.endswith("_seeds"):  # the ensemble's mean and sample sd over the seeds that ran (NaNs and arched piles left out)
         for label, f in (("mean", lambda v: sum(v) / len(v)),
                          ("sd", lambda v: math.sqrt(sum((x - sum(v) / len(v)) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else math.nan)):
             row = {"point": label}
             for k in keys[1:]:
-                vals = [r[k] for r in rows if r["point"].startswith("seed") and isinstance(r[k], float) and not math.isnan(r[k])]
+                vals = [r[k] for r in rows if r["point"].startswith("seed") and isinstance(r[k], float) and not math.isnan(r[k])
+                        and not (k == "h_p_mm" and r.get("arched"))]
                 row[k] = f(vals) if vals else math.nan
             rows.append(row)
     with open(os.path.join(base, name, f"{name}.csv"), "w", newline="") as f:

@@ -65,6 +65,7 @@ PileMeasure measure_pile(const std::vector<engine::ParticleState>& all, const io
       ++m.particles_outside;
       m.mass_outside += p.mass;
     }
+    if (y > top) m.mass_above_box += p.mass;
     if (!resting || y < floor || y > top) continue;
     const double h = y + p.radius - m.rim;
     if (in_box) {
@@ -76,6 +77,7 @@ PileMeasure measure_pile(const std::vector<engine::ParticleState>& all, const io
       if (std::isnan(m.profile[b]) || h > m.profile[b]) m.profile[b] = h;
     }
   }
+  m.arched = !(m.h_p >= 0) && m.mass_above_box > 0;
   return m;
 }
 
@@ -99,6 +101,8 @@ std::string PileProbe::json(const engine::Simulation& sim) const {
     << json_scalar("pile_bin_width", c_.bin_width, "m") << ",\n"
     << json_scalar("mass_in_box", m.mass_in_box, "kg") << ",\n"
     << json_scalar("mass_outside", m.mass_outside, "kg") << ",\n"
+    << json_scalar("mass_above_box", m.mass_above_box, "kg") << ",\n"
+    << json_scalar("pile_arched", m.arched ? 1.0 : 0.0, "1") << ",\n"
     << json_scalar("particles_in_box", static_cast<double>(m.particles_in_box), "1") << ",\n"
     << json_scalar("particles_outside", static_cast<double>(m.particles_outside), "1") << ",\n"
     << json_scalar("particles_removed", static_cast<double>(sim.removed()), "1");

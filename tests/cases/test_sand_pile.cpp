@@ -2,6 +2,7 @@
 // keys, the line injector (rate, no overlaps, exact continuation from a saved state), and the small
 // 2-D pile end to end: exact particle accounting, the lid opening at its time, the pile coming to
 // rest, and h_p within a band of a stored reference.
+#include <sandshot/cases/probes.hpp>
 #include <sandshot/cases/standard_hooks.hpp>
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/io/config.hpp>
@@ -179,6 +180,38 @@ TEST(SandPileCase, LineSourceContinuesExactlyFromSavedState) {
 // +-10 mm (two diameters) around 38 mm.
 constexpr double kRefHp = 0.038;
 constexpr double kBand = 0.010;
+
+// The pile measure on hand-made states: a normal pile (h_p above the rim, some sand left on the hopper's
+// sides) and an arched one (the box holds a thin layer below its rim while the sand sits above the box).
+TEST(SandPileCase, MeasureFlagsAnArchedDischarge) {
+  io::PileProbeConfig c;
+  c.enabled = true;
+  c.box_lo = Vec3(-0.06, 0.007, 0);
+  c.box_hi = Vec3(0.06, 0.082, 0);
+  c.count_top = 0.2;
+  const auto grain = [](double x, double y) {
+    engine::ParticleState p;
+    p.x = Vec3(x, y, 0);
+    p.v = p.omega = p.force = p.torque = Vec3::Zero();  // at rest
+    p.radius = 0.001;
+    p.mass = 1e-5;
+    return p;
+  };
+  std::vector<engine::ParticleState> pile = {grain(0, 0.090), grain(0.01, 0.085), grain(0.03, 0.05), grain(0.1, 0.3)};
+  const auto m = cases::measure_pile(pile, c);
+  EXPECT_NEAR(m.h_p, 0.090 + 0.001 - 0.082, 1e-12);
+  EXPECT_NEAR(m.mass_above_box, 1e-5, 1e-18);
+  EXPECT_FALSE(m.arched);
+  std::vector<engine::ParticleState> arch = {grain(0, 0.010), grain(0.02, 0.012), grain(0, 0.26), grain(0.01, 0.27)};
+  const auto a = cases::measure_pile(arch, c);
+  EXPECT_LT(a.h_p, 0);
+  EXPECT_NEAR(a.mass_above_box, 2e-5, 1e-18);
+  EXPECT_TRUE(a.arched);
+  // an empty box below a full hopper is arched too (no resting grain in the box: h_p NaN)
+  EXPECT_TRUE(cases::measure_pile({grain(0, 0.26)}, c).arched);
+  // and a box that is merely low with nothing left above is not (the sand ran out)
+  EXPECT_FALSE(cases::measure_pile({grain(0, 0.010)}, c).arched);
+}
 
 TEST(SandPileCase, SmallPileFillsOpensAndComesToRest) {
   const auto cfg = io::load_case(kSmall);

@@ -24,6 +24,10 @@ struct PileMeasure {
   double mass_in_box = 0, mass_outside = 0;          // kg (2-D: per disc of thickness 2R, as the engine)
   std::size_t particles_in_box = 0, particles_outside = 0;
   std::size_t resting_in_box = 0;
+  double mass_above_box = 0;         // kg, above the counting region (still in the hopper, or falling)
+  // The discharge stopped before the box was full (an arch over the orifice): the pile's top is below
+  // the rim (or there is none) while sand is still above the box. Its h_p is no calibration point.
+  bool arched = false;
 };
 
 // From all particles (e.g. Simulation::gather()); pure, for tests.
