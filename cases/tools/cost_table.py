@@ -24,7 +24,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
-from make_chamber import PHI_BED, PHI_BED_3D, RATE_PER_CORE, T8, areas, geometry  # noqa: E402
+from make_chamber import PHI_BED, PHI_BED_3D, RATE_PER_CORE, T8, areas, core_hours, geometry, mean_particles_of_shot  # noqa: E402
 
 # Measured rates (particle-steps / s / core), 2026-12-13, this VM:
 RATE_2D_PILE = 3.8e6     # sand_pile_2d_fast W 0.5 mu_r 0.3: 3394 discs x 1,512,000 steps / 1343 s (study pile2d)
@@ -54,7 +54,7 @@ def main():
 
     def add(case, runs, n_mean, rate, note):
         steps = steps_to_end(a.bin, os.path.join(ROOT, case))
-        ch = n_mean * steps / rate / 3600
+        ch = core_hours(n_mean, steps, rate)
         rows.append((case, runs, n_mean, steps, rate, ch, note))
 
     for case in ("sand_pile_2d_fast", "sand_pile_2d"):
@@ -73,7 +73,7 @@ def main():
                 add(case, "2 (mu_s 0.50, 0.75)" if "fast" in kind else "1", n_full, a.rate_2d_chamber,
                     f"N_full {n_full:.3g}")
             else:
-                add(case, "2 (mu_s 0.50, 0.75)" if "fast" in kind else "1", n_full * (end - t8 / 2) / end, a.rate_3d,
+                add(case, "2 (mu_s 0.50, 0.75)" if "fast" in kind else "1", mean_particles_of_shot(n_full, t8, end), a.rate_3d,
                     f"N_full {n_full:.3g}")
     print("| case | runs | N (mean) | steps to end | rate (p-steps/s/core) | core-hours per run | note |")
     print("|---|---|---|---|---|---|---|")

@@ -253,6 +253,16 @@ DEPTH_MINI_3D = 0.020     # m: quarter-scale mini, R = 2 mm -> 5 diameters
 MILLION_N = 1.0e6         # the headline slice holds more than this many R = 1 mm spheres when full
 MILLION_CKPT_MIN = 30     # checkpoint every this many wall-clock minutes
 RATE_PER_CORE = 6.2e6     # particle-steps / s / core: the million segment (cases/README.md), as cases/tools/cost_table.py RATE_3D
+
+
+def mean_particles_of_shot(n_full, t8, end):
+    """Particles averaged over a shot that fills linearly to n_full by t8 and stays full to `end`."""
+    return n_full * (end - t8 / 2) / end
+
+
+def core_hours(n_mean, steps, rate=RATE_PER_CORE):
+    """Measured throughput x particle-steps: core-hours of a run."""
+    return n_mean * steps / rate / 3600
 W3D = 0.3                 # Table 3, 3-D cohesion at R = 1 mm
 
 
@@ -307,8 +317,8 @@ def cases_3d():
         n_full = PHI_BED_3D * A * D / (4.0 / 3.0 * math.pi * R ** 3)
         dt = time_step_estimate(R, 2100.0, 1.7e10, v_max)
         steps = end / dt
-        n_avg = n_full * (end - t8 / 2) / end
-        core_h = n_avg * steps / RATE_PER_CORE / 3600
+        n_avg = mean_particles_of_shot(n_full, t8, end)
+        core_h = core_hours(n_avg, steps)
         txt = case_text(f"chamber_3d_million_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, HEADLINE (paper material, > 1e6 spheres)",
                         1.0, R, 1.7e10, W3D, 0.5, t8, p, end,
                         [f"HEADLINE jobscript case: Tables 2-3 (R = 1 mm, E = 17 GPa, W_pp = 0.3, density 2100). Depth: N > {MILLION_N:.0e} needs",
