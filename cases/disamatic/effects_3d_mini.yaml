@@ -7,8 +7,9 @@
 # z = 0 and z = D with their own particle-wall friction, the parameter. Its "off" (baseline 0) is the
 # base model, the periodic slice: at friction 0 the walls still order the first layer of spheres against
 # them, which periodic depth does not (an approximation of the diagnosis's "off", as still air is for
-# air drag; the difference is not measured). Prior 0 .. 0.6: sand on polished to rough steel
-# (the case's own sand-steel friction is 0.35).
+# air drag; measured on seed 3: frictionless walls moved the robust times by -4..+4 % and the final
+# fill by a third of what friction 0.6 does, cases/README.md). Prior 0 .. 0.6: sand on polished to
+# rough steel (the case's own sand-steel friction is 0.35).
 format: sandshot-effects/1
 seed_keys: [seed, sources.0.seed]
 effects:
