@@ -413,7 +413,7 @@ std::vector<Vec3> SlotSource::retry_points(long k) const {
   return out;
 }
 
-std::vector<Vec3> SlotSource::near_layer(engine::Simulation& sim, const Vec3& o, const Vec3& normal) const {
+SlotSource::LayerNeighbours SlotSource::near_layer(engine::Simulation& sim, const Vec3& o, const Vec3& normal) const {
   // Where the particles will be at the next step's rebuild (after the drift), as slot coordinates
   // (s across, offset from the layer, z), every rank's (a periodic z is unwrapped to both sides).
   const double R = r_lattice_, dt = sim.dt();
@@ -441,23 +441,35 @@ std::vector<Vec3> SlotSource::near_layer(engine::Simulation& sim, const Vec3& o,
   for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
   std::vector<double> all(static_cast<std::size_t>(displs.back() + counts.back()));
   MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, sim.comm());
-  std::vector<Vec3> out;  // (s, off, z) and the radius in a fourth slot: packed as pairs of Vec3
+  LayerNeighbours n;
+  n.cell = 2 * R;  // reach r + r_j <= 2 R_L: a candidate's neighbours lie in its cell and the next ones
+  n.s0 = -2 * R;
+  n.z0 = zlo - 2 * R;
+  n.ns = static_cast<long>((width_ + 4 * R) / n.cell) + 1;
+  n.nz = dimension_ == 3 ? static_cast<long>((zhi - zlo + 4 * R) / n.cell) + 1 : 1;
+  n.bins.assign(static_cast<std::size_t>(n.ns * n.nz), {});
   for (std::size_t j = 0; j + 3 < all.size(); j += 4) {
-    out.emplace_back(all[j], all[j + 1], all[j + 2]);
-    out.emplace_back(all[j + 3], 0.0, 0.0);
+    const std::size_t k = n.s.size();
+    n.s.push_back(all[j]), n.off.push_back(all[j + 1]), n.z.push_back(all[j + 2]), n.r.push_back(all[j + 3]);
+    const long bs = std::clamp(static_cast<long>(std::floor((all[j] - n.s0) / n.cell)), 0L, n.ns - 1);
+    const long bz = dimension_ == 3 ? std::clamp(static_cast<long>(std::floor((all[j + 2] - n.z0) / n.cell)), 0L, n.nz - 1) : 0L;
+    n.bins[static_cast<std::size_t>(bz * n.ns + bs)].push_back(k);
   }
-  return out;
+  return n;
 }
 
-bool SlotSource::free_on_layer(const std::vector<Vec3>& near, const Vec3& o, const Vec3& x, double r,
+bool SlotSource::free_on_layer(const LayerNeighbours& near, const Vec3& o, const Vec3& x, double r,
                                const std::vector<engine::ParticleSeed>& placed) const {
   const double tol = 1e-3 * r_lattice_;
   const double s = (x - o).dot(es_), z = x.z();
-  for (std::size_t j = 0; j + 1 < near.size(); j += 2) {
-    const Vec3& q = near[j];
-    const double ds = s - q.x(), dz = dimension_ == 3 ? z - q.z() : 0.0, reach = r + near[j + 1].x() - tol;
-    if (ds * ds + q.y() * q.y() + dz * dz < reach * reach) return false;
-  }
+  const long bs = static_cast<long>(std::floor((s - near.s0) / near.cell));
+  const long bz = dimension_ == 3 ? static_cast<long>(std::floor((z - near.z0) / near.cell)) : 0L;
+  for (long cz = std::max(0L, bz - 1); cz <= std::min(near.nz - 1, bz + 1); ++cz)
+    for (long cs = std::max(0L, bs - 1); cs <= std::min(near.ns - 1, bs + 1); ++cs)
+      for (std::size_t j : near.bins[static_cast<std::size_t>(cz * near.ns + cs)]) {
+        const double ds = s - near.s[j], dz = dimension_ == 3 ? z - near.z[j] : 0.0, reach = r + near.r[j] - tol;
+        if (ds * ds + near.off[j] * near.off[j] + dz * dz < reach * reach) return false;
+      }
   for (const auto& q : placed) {
     const double reach = r + q.radius - tol;
     if ((x - q.x).squaredNorm() < reach * reach) return false;
@@ -471,7 +483,7 @@ bool SlotSource::park_row(engine::Simulation& sim, double advance) {
   const double R = r_lattice_;
   const Vec3 o = c_.from + (R + advance) * c_.direction;  // the layer: R (the largest radius) inside the slot
   const Vec3 normal(-es_.y(), es_.x(), 0.0);
-  const std::vector<Vec3> near = near_layer(sim, o, normal);  // the same on every rank: all park alike
+  const LayerNeighbours near = near_layer(sim, o, normal);  // the same on every rank: all park alike
   constexpr int kAttempts = 40;  // positions tried per particle and call before it waits for the next step
   std::vector<engine::ParticleSeed> seeds;
   const double t = sim.time();
@@ -595,7 +607,8 @@ bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool
     // 1108 (1.0 R, 12), 1130 (1.5 R, 24), 1138 (2-3 R, 48).
     constexpr int kJitters = 24;
     constexpr double kJitterRadius = 1.5;  // in R
-    const std::vector<Vec3> near = near_layer(sim, o, normal);
+    constexpr int kFailedSitesToStop = 8;
+    const LayerNeighbours near = near_layer(sim, o, normal);
     std::vector<std::pair<double, std::size_t>> jitter_order;
     for (std::size_t q = 0; q < n; ++q)
       if (blocked[q])
@@ -604,11 +617,18 @@ bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool
     const double jitter = kJitterRadius * R;
     const double depth = c_.depth[1] - c_.depth[0];
     const bool wrap = wrap_z && std::abs(depth - lz) < 1e-9 * depth;  // the slot spans the whole periodic depth
+    int failed_in_a_row = 0;
     for (const auto& [key, q] : jitter_order) {
-      if (seeds.size() == want) break;
+      // Several blocked sites in a row with no room near them: the layer is full for now (this phase
+      // runs at every retry step, so it must not try every blocked site each time).
+      if (seeds.size() == want || failed_in_a_row >= kFailedSitesToStop) break;
+      ++failed_in_a_row;
       for (int a = 0; a < kJitters; ++a) {
-        const double rho = jitter * std::sqrt(rng_.uniform()), phi = 2 * M_PI * rng_.uniform();
-        Vec3 x = pts[q] + rho * std::cos(phi) * es_ + Vec3(0, 0, rho * std::sin(phi));
+        double du = 0, dv = 0;
+        do {  // uniform in the unit disc
+          du = 2 * rng_.uniform() - 1, dv = 2 * rng_.uniform() - 1;
+        } while (du * du + dv * dv > 1);
+        Vec3 x = pts[q] + jitter * du * es_ + Vec3(0, 0, jitter * dv);
         const double s = (x - o).dot(es_);
         if (s < R || s > width_ - R) continue;
         if (wrap) {
@@ -633,6 +653,7 @@ bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool
         sd.v = draw_velocity(rng_, t, s);
         sd.material = material_;
         seeds.push_back(sd);
+        failed_in_a_row = 0;
         break;
       }
     }

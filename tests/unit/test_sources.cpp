@@ -243,7 +243,9 @@ sources:
 // A dense noisy 3-D stream in a periodic slice (the 3-D cases' inlet): with the paper's noise the FCC
 // sites of a layer are often blocked by grains of the last layer moved a little sideways; sites tried
 // again around the blocked ones (and across the periodic seam) carry most of the stream. Measured
-// 2026-12-13 on this setup to 0.04 s: 69.4 % delivered with the lattice sites alone, 87.0 % with the jitter.
+// 2026-12-13 on this setup to 0.04 s: 69.4 % delivered with the lattice sites alone, 87.0 % with the jitter at
+// every blocked site, 83.7 % with the jitter stopped after 8 blocked sites in a row without room (kept: 2.4x
+// less slot time).
 TEST(SlotSource, NoisyDenseStreamInAPeriodicSliceIsMostlyDelivered) {
   const char* y = R"(
 dimension: 3
@@ -274,7 +276,7 @@ sources:
   if (sim.rank() == 0)
     std::printf("[slot 3-D, phi 0.6, 3 m/s + noise, periodic] t = %.4f s: injected %zu of %.1f (%.3f), worst overlap/R %.2e\n",
                 sim.time(), src.injected(), src.expected(sim.time()), delivered, worst_overlap);
-  EXPECT_GT(delivered, 0.84);
+  EXPECT_GT(delivered, 0.82);
   EXPECT_LT(worst_overlap, 0.01);  // contacts of the noisy stream; an overlapping placement would be ~R
 }
 

@@ -114,10 +114,16 @@ class SlotSource {
   // largest radius caps the stream nor do blocked points favour the small radii (the size delivered is
   // the size asked for). Returns true when the credit could not all be placed.
   bool park_row(engine::Simulation& sim, double advance);
-  // Every rank's particles near the layer through o (normal: across it), as pairs (s, offset, z), (radius, 0, 0).
-  std::vector<Vec3> near_layer(engine::Simulation& sim, const Vec3& o, const Vec3& normal) const;
-  // Whether a particle of radius r at x on the layer overlaps none of `near` nor of this call's `placed`.
-  bool free_on_layer(const std::vector<Vec3>& near, const Vec3& o, const Vec3& x, double r,
+  // Every rank's particles near a layer, binned by slot coordinates (s across, z) in cells of 2 R_L.
+  struct LayerNeighbours {
+    std::vector<double> s, off, z, r;  // slot coordinates, offset from the layer, radius
+    double s0 = 0, z0 = 0, cell = 1;
+    long ns = 1, nz = 1;
+    std::vector<std::vector<std::size_t>> bins;
+  };
+  LayerNeighbours near_layer(engine::Simulation& sim, const Vec3& o, const Vec3& normal) const;
+  // Whether a particle of radius r at x on the layer (through o) overlaps none of `near` nor of `placed`.
+  bool free_on_layer(const LayerNeighbours& near, const Vec3& o, const Vec3& x, double r,
                      const std::vector<engine::ParticleSeed>& placed) const;
   void save(engine::Simulation& sim) const;
 
