@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -477,6 +476,22 @@ bool SlotSource::free_on_layer(const LayerNeighbours& near, const Vec3& o, const
   return true;
 }
 
+engine::ParticleSeed SlotSource::seed_at(const Vec3& x, double r, double t, double s) {
+  engine::ParticleSeed sd;
+  sd.x = x;
+  sd.radius = r;
+  sd.v = draw_velocity(rng_, t, s);
+  sd.material = material_;
+  return sd;
+}
+
+void SlotSource::add_seeds(engine::Simulation& sim, const std::vector<engine::ParticleSeed>& seeds) {
+  if (seeds.empty()) return;
+  sim.add_particles(seeds);
+  added_now_.insert(added_now_.end(), seeds.begin(), seeds.end());
+  injected_ += seeds.size();
+}
+
 bool SlotSource::park_row(engine::Simulation& sim, double advance) {
   if (target_ <= injected_) return false;
   const std::size_t want = target_ - injected_;
@@ -495,12 +510,7 @@ bool SlotSource::park_row(engine::Simulation& sim, double advance) {
       const double s = r + (width_ - 2 * r) * rng_.uniform();
       if (rng_.uniform() * profile_max_ > profile_factor(c_, s / width_)) continue;  // flux across the slot follows u(s)
       if (!free_on_layer(near, o, o + s * es_, r, seeds)) continue;
-      engine::ParticleSeed sd;
-      sd.x = o + s * es_;
-      sd.radius = r;
-      sd.v = draw_velocity(rng_, t, s);
-      sd.material = material_;
-      seeds.push_back(sd);
+      seeds.push_back(seed_at(o + s * es_, r, t, s));
       placed = true;
     }
     if (!placed) {
@@ -510,11 +520,7 @@ bool SlotSource::park_row(engine::Simulation& sim, double advance) {
     }
     pending_r_ = 0;
   }
-  if (!seeds.empty()) {
-    sim.add_particles(seeds);
-    added_now_.insert(added_now_.end(), seeds.begin(), seeds.end());
-    injected_ += seeds.size();
-  }
+  add_seeds(sim, seeds);
   return short_row;
 }
 
@@ -592,12 +598,7 @@ bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool
           for (std::size_t r : bins[static_cast<std::size_t>(bz * ns + bs)])
             if ((x - pts[r]).squaredNorm() < clear * clear) blocked[r] = 1;
     }
-    engine::ParticleSeed sd;
-    sd.x = pts[q];
-    sd.radius = draw_radius(rng_, c_.radius_distribution, c_.radius);
-    sd.v = draw_velocity(rng_, t, (pts[q] - o).dot(es_));
-    sd.material = material_;
-    seeds.push_back(sd);
+    seeds.push_back(seed_at(pts[q], draw_radius(rng_, c_.radius_distribution, c_.radius), t, (pts[q] - o).dot(es_)));
   }
   if (dimension_ == 3 && seeds.size() < want) {
     // 3-D: a site blocked by a neighbour that the transverse noise moved a little is often free a
@@ -647,22 +648,13 @@ bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool
             }
           if (clash) continue;
         }
-        engine::ParticleSeed sd;
-        sd.x = x;
-        sd.radius = draw_radius(rng_, c_.radius_distribution, c_.radius);
-        sd.v = draw_velocity(rng_, t, s);
-        sd.material = material_;
-        seeds.push_back(sd);
+        seeds.push_back(seed_at(x, draw_radius(rng_, c_.radius_distribution, c_.radius), t, s));
         failed_in_a_row = 0;
         break;
       }
     }
   }
-  if (!seeds.empty()) {
-    sim.add_particles(seeds);
-    added_now_.insert(added_now_.end(), seeds.begin(), seeds.end());
-    injected_ += seeds.size();
-  }
+  add_seeds(sim, seeds);
   // 2-D: short when fewer points were free than asked for (a retry row's spacing rule may place fewer
   // still; kept as it was when the 2-D references were measured); 3-D: short when fewer were placed.
   return dimension_ == 3 ? seeds.size() < want : short_row;

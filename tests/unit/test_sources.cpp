@@ -244,8 +244,8 @@ sources:
 // sites of a layer are often blocked by grains of the last layer moved a little sideways; sites tried
 // again around the blocked ones (and across the periodic seam) carry most of the stream. Measured
 // 2026-12-13 on this setup to 0.04 s: 69.4 % delivered with the lattice sites alone, 87.0 % with the jitter at
-// every blocked site, 83.7 % with the jitter stopped after 8 blocked sites in a row without room (kept: 2.4x
-// less slot time).
+// every blocked site, 83.7 % with the jitter stopped after 8 blocked sites in a row without room (kept: the
+// 3-D mini to 0.1 s ran 34 s instead of 61 s, back to back on this 2-core VM).
 TEST(SlotSource, NoisyDenseStreamInAPeriodicSliceIsMostlyDelivered) {
   const char* y = R"(
 dimension: 3

@@ -114,6 +114,10 @@ class SlotSource {
   // largest radius caps the stream nor do blocked points favour the small radii (the size delivered is
   // the size asked for). Returns true when the credit could not all be placed.
   bool park_row(engine::Simulation& sim, double advance);
+  // A particle of radius r at x (slot coordinate s) with the inflow velocity and noise at time t.
+  engine::ParticleSeed seed_at(const Vec3& x, double r, double t, double s);
+  // Hand this call's particles to the simulation (they join at the next rebuild) and count them.
+  void add_seeds(engine::Simulation& sim, const std::vector<engine::ParticleSeed>& seeds);
   // Every rank's particles near a layer, binned by slot coordinates (s across, z) in cells of 2 R_L.
   struct LayerNeighbours {
     std::vector<double> s, off, z, r;  // slot coordinates, offset from the layer, radius
