@@ -56,6 +56,7 @@ add_library(sandshot_lib
   src/diagnose/diagnose.cpp
   src/cases/filling.cpp
   src/effects/air_drag.cpp
+  src/effects/darcy.cpp
 )
 target_include_directories(sandshot_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(sandshot_lib SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})

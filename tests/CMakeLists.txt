@@ -48,6 +48,7 @@ add_executable(sandshot_physics_tests
   physics/test_rolling_sliding.cpp
   physics/test_cohesion_energy.cpp
   physics/test_effects.cpp
+  physics/test_darcy.cpp
 )
 target_link_libraries(sandshot_physics_tests PRIVATE sandshot_lib GTest::gtest)
 target_include_directories(sandshot_physics_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
@@ -59,6 +60,13 @@ add_test(NAME physics_bridge_np2
          COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:sandshot_physics_tests>
                  --gtest_filter=LiquidBridge.Pair*:LiquidBridge.Nothing*)
 set_tests_properties(physics_bridge_np2 PROPERTIES LABELS physics TIMEOUT 120
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# The two-way gas with the grains spread over two ranks: the same field as on one.
+add_test(NAME physics_darcy_np2
+         COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:sandshot_physics_tests>
+                 --gtest_filter=DarcyGas.TwoDimensional*)
+set_tests_properties(physics_darcy_np2 PROPERTIES LABELS physics TIMEOUT 120
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
 # Tier 2: MPI consistency (tests/mpi): the same cases at 1-4 ranks against a 1-rank reference, invariant
@@ -191,7 +199,20 @@ add_test(NAME diagnose_withheld_long
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
                  --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_2d_mini.yaml
                  --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_mini.yaml --work diagnose_withheld_long
-                 --cases 12 --seed 7 --null --out-of-catalogue interactions.0.friction=0.2
+                 --effects air_drag,wall_cohesion,wall_rolling,bridge_range --cases 12 --seed 7 --null --out-of-catalogue interactions.0.friction=0.2
                  --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 0.8 --min-detectable 4
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(diagnose_withheld_long PROPERTIES LABELS "diagnose;long" TIMEOUT 14400 ENVIRONMENT "${_ckpt_env}")
+# long: the same check on the 3-D test bed (chamber_3d_bed.yaml, cases/README.md "Diagnosis"): twenty
+# withheld cases over its five effects (four per effect), a null and an out-of-catalogue case; observables
+# t1..t6 (robust) and the chamber's fill against time (the bed's shot is cut at 0.17 s), time noise 1 ms
+# (a 1000 fps camera: the bed's times are a quarter of the full chamber's). ~1.2 h on 2 cores.
+add_test(NAME diagnose_withheld_bed_long
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
+                 --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_3d_bed.yaml
+                 --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_3d_bed.yaml --work diagnose_withheld_bed_long
+                 --cases 20 --seed 7 --null --out-of-catalogue interactions.0.friction=0.2
+                 --observables "t1_robust,t2_robust,t3_robust,t4_robust,t5_robust,t6_robust,fill_chamber"
+                 --noise "s=0.001,m=0.002,1=0.02" --diagnose-args "--ensemble 6" --min-hit-rate 0.8 --min-detectable 4
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(diagnose_withheld_bed_long PROPERTIES LABELS "diagnose;long" TIMEOUT 21600 ENVIRONMENT "${_ckpt_env}")

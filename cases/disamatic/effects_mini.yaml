@@ -18,6 +18,17 @@ effects:
       was 0.258 s without air and 0.254 s in still air (seed-to-seed sd 0.0065 s)
     set: ["effects.air_drag={gas: {density: 1.2, viscosity: 1.8e-5}, law: di_felice, porosity: 1.0, field: {kind: jet, slot_center: [0.06, 0.125], slot_width: 0.02, direction: [0, -1], speed: {value}, spread: 10, length: 0.125}}"]
     parameter: {name: jet_speed, unit: m/s, prior: [0, 100], baseline: 0}
+  air_darcy:
+    description: >-
+      the compressed air as a two-way coupled gas (effects.air_drag field kind darcy): solved every 0.1 ms
+      on 5 mm cells through the sand's porosity, entering through the slot's roof cells at the parameter
+      (superficial speed, the same prior as air_drag's jet) and leaving through vents in the floor (a
+      CHOICE, as the jet's floor: the paper gives no vent positions); the ribs are impermeable. Unlike the
+      jet, the air goes around the dense bed and pushes on it with the pressure gradient (cases/README.md
+      "Air drag"). On this case at 60 m/s, seed 3, one run: t1 0.044 s, t4 0.113 s, t8 0.262 s against the
+      jet's 0.047, 0.139, 0.243 s and the base ensemble's 0.064, 0.128, 0.260 s
+    set: ["effects.air_drag={gas: {density: 1.2, viscosity: 1.8e-5}, field: {kind: darcy, speed: {value}, grid: {lo: [0, 0], hi: [0.12, 0.125]}, cell: 0.005, inlet: {lo: [0.048, 0.12], hi: [0.072, 0.125]}, vents: [{lo: [0, 0], hi: [0.12, 0.005]}], solids: [{lo: [0.105, 0.025], hi: [0.12, 0.03]}, {lo: [0.105, 0.05], hi: [0.12, 0.055]}, {lo: [0.105, 0.075], hi: [0.12, 0.08]}]}}"]
+    parameter: {name: slot_gas_speed, unit: m/s, prior: [0, 100], baseline: 0}
   wall_cohesion:
     description: particle-wall cohesion (JKR work of adhesion against the steel walls and ribs)
     set: ["interactions.1.cohesion_energy={value}"]

@@ -157,8 +157,9 @@ def vec(v):
 
 def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_comment, collision_steps=20,
               v_max=None, thermo_every=5000, snapshot_every=0, seed=7, slot_width=None, phi_in=PHI_IN, front_bin=None,
-              depth=None, checkpoint_minutes=0):
-    """depth None: the 2-D section; depth D: the 3-D slice z = 0..D, periodic in z (density 2100, PHI_BED_3D)."""
+              depth=None, checkpoint_minutes=0, side_walls=False):
+    """depth None: the 2-D section; depth D: the 3-D slice z = 0..D, periodic in z (density 2100, PHI_BED_3D),
+    or with side_walls bounded by frictionless planes at z = 0 and z = D (material side_steel, interaction 2)."""
     three = depth is not None
     phi_bed = PHI_BED_3D if three else PHI_BED
     g = geometry(scale, slot_width, R)
@@ -180,13 +181,17 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     for c in extra_comment:
         lines.append(f"# {c}\n")
     if three:
-        lines.append(f"# 3-D slice: depth D = {depth:.4g} m = {depth / (2 * R):.3g} diameters, periodic in z, a central slice of the 0.60 m deep\n")
-        lines.append("# chamber; the paper's slot (0.54 m deep, centred) spans all of it. Walls: rectangles spanning z = -2R..D + 2R.\n")
+        if side_walls:
+            lines.append(f"# 3-D slice: depth D = {depth:.4g} m = {depth / (2 * R):.3g} diameters between frictionless front and back walls (planes at\n")
+            lines.append("# z = 0 and z = D, material side_steel, interaction 2: their friction is a parameter). Walls: rectangles spanning z = -2R..D + 2R.\n")
+        else:
+            lines.append(f"# 3-D slice: depth D = {depth:.4g} m = {depth / (2 * R):.3g} diameters, periodic in z, a central slice of the 0.60 m deep\n")
+            lines.append("# chamber; the paper's slot (0.54 m deep, centred) spans all of it. Walls: rectangles spanning z = -2R..D + 2R.\n")
         n_full = phi_bed * sum(A) * depth / (4.0 / 3.0 * math.pi * R ** 3)
         lines.append(f"# Filled chamber: phi_bed A D / (4/3 pi R^3) = {n_full:.4g} spheres.\n")
         lines.append("dimension: 3\n")
         lines.append(f"domain: {{lo: [{-0.01 * scale:.4g}, {-0.01 * scale:.4g}, 0], hi: [{g['W'] + 0.01 * scale:.4g}, "
-                     f"{g['H'] + g['neck'] + 0.01 * scale:.4g}, {depth:.5g}], periodic: [false, false, true]}}\n")
+                     f"{g['H'] + g['neck'] + 0.01 * scale:.4g}, {depth:.5g}], periodic: [false, false, {'false' if side_walls else 'true'}]}}\n")
     else:
         lines.append("dimension: 2\n")
         lines.append(f"domain: {{lo: [{-0.01 * scale:.4g}, {-0.01 * scale:.4g}], hi: [{g['W'] + 0.01 * scale:.4g}, {g['H'] + g['neck'] + 0.01 * scale:.4g}]}}\n")
@@ -196,12 +201,19 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     lines.append("materials:\n")
     lines.append(f"  sand: {{youngs_modulus: {E:.4g}, poisson_ratio: 0.3, density: {rho:g}}}\n")
     lines.append("  steel: {youngs_modulus: 2.0e11, poisson_ratio: 0.3, density: 7500}\n")
+    if side_walls:
+        lines.append("  side_steel: {youngs_modulus: 2.0e11, poisson_ratio: 0.3, density: 7500}\n")
     lines.append("contact: {limit_force: repulsive, tension: clipped}\n")
     lines.append("interactions:\n")
     lines.append(f"  - {{materials: [sand, sand], restitution: 0.01, friction: {mu_s:g}, rolling_friction: 0.3, cohesion_energy: {W_pp:.4g}}}\n")
     lines.append("  - {materials: [sand, steel], restitution: 0.01, friction: 0.35}\n")
+    if side_walls:
+        lines.append("  - {materials: [sand, side_steel], restitution: 0.01, friction: 0}\n")
     lines.append("walls:\n")
     lines.append(walls_3d(g, -2 * R, depth + 2 * R) if three else walls_2d(g))
+    if side_walls:
+        lines.append("  - {type: plane, name: front_wall, material: side_steel, point: [0, 0, 0], normal: [0, 0, 1]}\n")
+        lines.append(f"  - {{type: plane, name: back_wall, material: side_steel, point: [0, 0, {depth:.5g}], normal: [0, 0, -1]}}\n")
     # CHOICE: the rows enter at the roof, just inside the chamber: with the paper's +-1 m/s horizontal noise,
     # rows started up in the neck hit its walls and block the next rows (the inlet then falls ~30 % short).
     y_in = g["H"] - 1.1 * R
@@ -348,6 +360,18 @@ def cases_3d():
                      f"E = {E:.3g} Pa for a 5 % sphere overlap at {v_max:.3g} m/s, W_pp = 0.3 (R / 1 mm)^2 = {W:.3g} J/m^2 (Bond-number scaling)."],
                     v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, depth=D, phi_in=PHI_IN_3D)
     written.append(("chamber_3d_mini.yaml", txt))
+    # The diagnosis's 3-D test bed: the mini between frictionless front and back walls, so that their
+    # friction is an effect that grows from 0 (periodic depth is not the limit of any wall friction), and
+    # the shot cut at 0.17 s: t1..t6 and the fronts (t6 ~ 0.14 s, margin for effects that delay it) at a
+    # sixth of the whole shot's cost (the heap reaches the roof ~0.16 s and the slot jams, t7 and t8 then
+    # say more about the jam than about the flow).
+    bed_end = 0.17
+    txt = case_text("chamber_3d_bed", f"The diagnosis's 3-D test bed: the 3-D mini between frictionless front and back walls, cut at {bed_end:g} s",
+                    scale, R, float(f"{E:.3g}"), W, 0.5, t8_mini, f"{v_in} m/s inlet", bed_end,
+                    [f"A study variant, not a paper preset: chamber_3d_mini.yaml (quarter scale, R = 2 mm, inlet {v_in} m/s, E = {E:.3g} Pa,",
+                     f"W_pp = {W:.3g} J/m^2) with walls at z = 0 and z = D and the shot cut at {bed_end:g} s (t1..t6 and the fronts; cases/README.md \"Diagnosis\")."],
+                    v_max=v_max, thermo_every=20000, seed=3, slot_width=slot, depth=D, phi_in=PHI_IN_3D, side_walls=True)
+    written.append(("chamber_3d_bed.yaml", txt))
     return written
 
 

@@ -17,15 +17,19 @@ double di_felice_chi(double re) {
   return 3.7 - 0.65 * std::exp(-0.5 * l * l);
 }
 
-Vec3 di_felice_force(const Vec3& w, double radius, double eps, double rho_g, double mu) {
-  const double speed = w.norm();
-  if (speed == 0.0) return Vec3::Zero();
+double di_felice_coefficient(double speed, double radius, double eps, double rho_g, double mu) {
   const double re = rho_g * 2.0 * radius * speed * eps / mu;
   // 0.5 C_d rho pi R^2 |w| = 0.5 rho pi R^2 (0.63 sqrt|w| + 4.8 sqrt(|w| / Re))^2, |w| / Re = mu / (2 rho R eps).
   const double root = 0.63 * std::sqrt(speed) + 4.8 * std::sqrt(mu / (2.0 * rho_g * radius * eps));
   const double coeff = 0.5 * rho_g * M_PI * radius * radius * root * root;
   const double voidage = eps == 1.0 ? 1.0 : std::pow(eps, 2.0 - di_felice_chi(re));
-  return (coeff * voidage) * w;
+  return coeff * voidage;
+}
+
+Vec3 di_felice_force(const Vec3& w, double radius, double eps, double rho_g, double mu) {
+  const double speed = w.norm();
+  if (speed == 0.0) return Vec3::Zero();
+  return di_felice_coefficient(speed, radius, eps, rho_g, mu) * w;
 }
 
 GasField::GasField(const io::GasFieldConfig& config)

@@ -1,4 +1,5 @@
 #include <sandshot/effects/air_drag.hpp>
+#include <sandshot/effects/darcy.hpp>
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/parallel/partition.hpp>
 
@@ -155,7 +156,14 @@ void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
       range_ = std::max(range_, l.bridge_range * r_max_);
     }
   }
-  if (config_.effects.air_drag.enabled) {
+  if (config_.effects.air_drag.enabled && config_.effects.air_drag.field.kind == "darcy") {
+    try {
+      auto gas = std::make_shared<effects::DarcyGas>(config_.effects.air_drag, config_.domain, dimension_, comm_);
+      body_forces_.push_back([gas](ParticleStore& p, std::size_t n, double t) { gas->apply(p, n, t); });
+    } catch (const std::invalid_argument& e) {
+      throw io::ConfigError(config_.file + ": effects.air_drag.field: " + e.what());
+    }
+  } else if (config_.effects.air_drag.enabled) {
     effects::AirDrag drag(config_.effects.air_drag, dimension_);
     body_forces_.push_back([drag](ParticleStore& p, std::size_t n, double t) { drag(p, n, t); });
   }

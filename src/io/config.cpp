@@ -508,13 +508,17 @@ class Parser {
     a.gas_viscosity = positive(gas.need("viscosity"));
     gas.done();
     if (auto l = m.get("law")) a.law = l->choice({"di_felice"});
-    if (auto p = m.get("porosity")) {
-      if (p->is_scalar() && p->node().Scalar() == "local")
-        p->fail("'local' voidage is not implemented (one-way coupling: give a constant in (0, 1])");
-      a.porosity = p->number();
-      require(a.porosity > 0 && a.porosity <= 1.0, *p, "must be in (0, 1], got " + p->node().Scalar());
-    }
     a.field = gas_field(m.need("field"));
+    if (auto p = m.get("porosity")) {
+      const bool local = p->is_scalar() && p->node().Scalar() == "local";
+      if (a.field.kind == "darcy") {
+        if (!local) p->fail("a darcy field uses its cells' porosity: give 'local' or leave the key out");
+      } else {
+        if (local) p->fail("'local' voidage needs field kind darcy (uniform and jet fields take a constant in (0, 1])");
+        a.porosity = p->number();
+        require(a.porosity > 0 && a.porosity <= 1.0, *p, "must be in (0, 1], got " + p->node().Scalar());
+      }
+    }
     m.done();
     return a;
   }
@@ -522,9 +526,12 @@ class Parser {
   GasFieldConfig gas_field(const Value& v) {
     const Map m = v.map();
     GasFieldConfig f;
-    f.kind = m.need("kind").choice({"uniform", "jet"});
+    f.kind = m.need("kind").choice({"uniform", "jet", "darcy"});
     if (f.kind == "uniform") {
       f.velocity = m.need("velocity").vec(dim_);
+    } else if (f.kind == "darcy") {
+      f.speed = non_negative(m.need("speed"));
+      f.darcy = darcy_field(m);
     } else {
       f.slot_center = m.need("slot_center").vec(dim_);
       f.slot_width = positive(m.need("slot_width"));
@@ -555,6 +562,48 @@ class Parser {
     }
     m.done();
     return f;
+  }
+
+  // An x-y box {lo: [x, y], hi: [x, y]} (in 3-D it spans the whole depth); hi_value, if given, receives
+  // the hi entry for later messages about the box.
+  static BoxXY box_xy(const Value& v, std::optional<Value>* hi_value = nullptr) {
+    const Map b = v.map();
+    const auto xy = [](const Value& c) {
+      const auto items = c.sequence();
+      if (items.size() != 2) c.fail("expected 2 numbers [x, y] (the box spans the whole z range), got " + std::to_string(items.size()));
+      return Vec3(items[0].number(), items[1].number(), 0.0);
+    };
+    const Vec3 lo = xy(b.need("lo"));
+    const Value hv = b.need("hi");
+    const Vec3 hi = xy(hv);
+    b.done();
+    check_box(hv, lo, hi, 2);
+    if (hi_value) hi_value->emplace(hv);
+    BoxXY box;
+    box.lo = {lo.x(), lo.y()};
+    box.hi = {hi.x(), hi.y()};
+    return box;
+  }
+
+  DarcyFieldConfig darcy_field(const Map& m) {
+    DarcyFieldConfig d;
+    const Value gv = m.need("grid");
+    d.grid = box_xy(gv);
+    const Value cv = m.need("cell");
+    d.cell = positive(cv);
+    for (int k = 0; k < 2; ++k) {
+      const double n = (d.grid.hi[static_cast<std::size_t>(k)] - d.grid.lo[static_cast<std::size_t>(k)]) / d.cell;
+      require(std::abs(n - std::round(n)) < 1e-6 * std::max(1.0, n) && std::round(n) >= 1.0, cv,
+              "the grid's sides must be whole multiples of the cell (" + std::string(k == 0 ? "x" : "y") + ": " + std::to_string(n) + " cells)");
+    }
+    d.inlet = box_xy(m.need("inlet"));
+    const Value vv = m.need("vents");
+    for (const auto& v : vv.sequence()) d.vents.push_back(box_xy(v));
+    require(!d.vents.empty(), vv, "needs at least one vent (where the gas leaves)");
+    if (auto s = m.get("solids"))
+      for (const auto& v : s->sequence()) d.solids.push_back(box_xy(v));
+    if (auto u = m.get("update_interval")) d.update_interval = positive(*u);
+    return d;
   }
 
   fs::path resolve(const std::string& file) const {
@@ -974,22 +1023,13 @@ class Parser {
     for (const auto& [name, rv] : m.entries()) {
       RegionConfig r;
       r.name = plain_name(rv, name);
-      const Map b = rv.map();
-      const auto xy = [](const Value& c) {
-        const auto items = c.sequence();
-        if (items.size() != 2) c.fail("expected 2 numbers [x, y] (regions span the whole z range), got " + std::to_string(items.size()));
-        return Vec3(items[0].number(), items[1].number(), 0.0);
-      };
-      const Vec3 lo = xy(b.need("lo"));
-      const Value hv = b.need("hi");
-      const Vec3 hi = xy(hv);
-      b.done();
-      check_box(hv, lo, hi, 2);
-      r.lo = {lo.x(), lo.y()};
-      r.hi = {hi.x(), hi.y()};
+      std::optional<Value> hv;
+      const BoxXY box = box_xy(rv, &hv);
+      r.lo = box.lo;
+      r.hi = box.hi;
       for (int k = 0; k < 2; ++k)
         if (r.lo[static_cast<std::size_t>(k)] < cfg.domain.lo[k] - 1e-12 || r.hi[static_cast<std::size_t>(k)] > cfg.domain.hi[k] + 1e-12)
-          hv.fail(std::string("the region reaches outside the domain on ") + axis_name(k));
+          hv->fail(std::string("the region reaches outside the domain on ") + axis_name(k));
       out.push_back(r);
     }
     m.done();

@@ -259,37 +259,52 @@ const sandshot::diagnose::EffectSpec& catalogue_effect(const sandshot::diagnose:
 }
 
 // x velocity after t of a sphere (R = 2 mm) launched at 1 m/s along x while resting on the front wall of
-// chamber_3d_mini.yaml made by effects_3d_mini.yaml's front_back_walls at friction mu (gravity along -z).
-double slide_on_front_wall(double mu, double t, int* walls, bool* z_periodic) {
+// the case made by the catalogue's effect at friction mu (gravity along -z).
+struct FrontWallSlide {
+  double v = 0;
+  int walls = 0;
+  bool z_periodic = true;
+};
+FrontWallSlide slide_on_front_wall(const std::string& case_name, const std::string& catalogue_name, const std::string& effect,
+                                   double mu, double t) {
   const std::string dir = std::string(SANDSHOT_SOURCE_DIR) + "/cases/disamatic/";
-  const auto catalogue = sandshot::diagnose::load_catalogue(dir + "effects_3d_mini.yaml");
+  const auto catalogue = sandshot::diagnose::load_catalogue(dir + catalogue_name);
   std::vector<sandshot::io::Override> sets;
-  for (const auto& s : sandshot::diagnose::effect_sets(catalogue_effect(catalogue, "front_back_walls"), mu))
+  for (const auto& s : sandshot::diagnose::effect_sets(catalogue_effect(catalogue, effect), mu))
     sets.push_back(sandshot::io::parse_override(s));
   for (const char* s : {"sources=[]", "gravity=[0, 0, -9.82]", "time.end=1",
                         "particles=[{type: list, material: sand, radius: 0.002, positions: [[0.03, 0.06, 0.002]], velocities: [[1, 0, 0]]}]"})
     sets.push_back(sandshot::io::parse_override(s));
-  auto config = sandshot::io::load_case(dir + "chamber_3d_mini.yaml", sets);
-  *walls = static_cast<int>(config.walls.size());
-  *z_periodic = config.domain.periodic[2];
+  auto config = sandshot::io::load_case(dir + case_name, sets);
+  FrontWallSlide out;
+  out.walls = static_cast<int>(config.walls.size());
+  out.z_periodic = config.domain.periodic[2];
   sandshot::engine::Simulation sim(std::move(config), MPI_COMM_WORLD);
   sim.run_steps(static_cast<long>(std::ceil(t / sim.dt())));
-  return state_of(sim, 0).v.x();
+  out.v = state_of(sim, 0).v.x();
+  return out;
+}
+
+// The periodic mini's front_back_walls, and the 3-D test bed's side_wall_friction (its walls are in the case).
+void expect_coulomb_slide(const std::string& case_name, const std::string& catalogue_name, const std::string& effect) {
+  constexpr double kWallFriction = 0.3, kT = 0.05, kGz = 9.82;  // rolling starts at 2 v0 / (7 mu g) = 0.097 s
+  const auto rough = slide_on_front_wall(case_name, catalogue_name, effect, kWallFriction, kT);
+  const auto smooth = slide_on_front_wall(case_name, catalogue_name, effect, 0.0, kT);
+  std::printf("[FrontBackWalls] %s %s mu %.2f: v(%.3f s) = %.5f m/s (Coulomb %.5f); mu 0: %.6f\n", case_name.c_str(),
+              effect.c_str(), kWallFriction, kT, rough.v, 1.0 - kWallFriction * kGz * kT, smooth.v);
+  EXPECT_EQ(rough.walls, 19);  // the chamber's 17 and the two planes
+  EXPECT_FALSE(rough.z_periodic);
+  EXPECT_NEAR(rough.v, 1.0 - kWallFriction * kGz * kT, 1e-3);  // measured: 0.85270 against 0.85270
+  EXPECT_NEAR(smooth.v, 1.0, 1e-6);
 }
 }  // namespace
 
 TEST(FrontBackWalls, SphereSlidesWithTheEffectsFriction) {
-  constexpr double kMu = 0.3, kT = 0.05, kGz = 9.82;  // rolling starts at 2 v0 / (7 mu g) = 0.097 s
-  int walls = 0;
-  bool z_periodic = true;
-  const double v_rough = slide_on_front_wall(kMu, kT, &walls, &z_periodic);
-  EXPECT_EQ(walls, 19);  // the chamber's 17 and the two planes
-  EXPECT_FALSE(z_periodic);
-  const double v_smooth = slide_on_front_wall(0.0, kT, &walls, &z_periodic);
-  std::printf("[FrontBackWalls] mu %.2f: v(%.3f s) = %.5f m/s (Coulomb %.5f); mu 0: %.6f\n", kMu, kT, v_rough,
-              1.0 - kMu * kGz * kT, v_smooth);
-  EXPECT_NEAR(v_rough, 1.0 - kMu * kGz * kT, 1e-3);  // measured: 0.85270 against 0.85270
-  EXPECT_NEAR(v_smooth, 1.0, 1e-6);
+  expect_coulomb_slide("chamber_3d_mini.yaml", "effects_3d_mini.yaml", "front_back_walls");
+}
+
+TEST(FrontBackWalls, TestBedsSideWallFrictionIsCoulomb) {
+  expect_coulomb_slide("chamber_3d_bed.yaml", "effects_3d_bed.yaml", "side_wall_friction");
 }
 
 TEST(SizeDistribution, CatalogueLinesGiveTheLognormalAndItsRadii) {

@@ -316,8 +316,8 @@ TEST(EffectsConfig, Errors) {
   expect_error(edit(kBase, "density: 1.2,", "density: 0,"), "effects.air_drag.gas.density", {"must be positive"});
   expect_error(edit(kBase, "law: di_felice", "law: ergun"), "effects.air_drag.law", {"unknown value 'ergun'", "di_felice"});
   expect_error(edit(kBase, "porosity: 1.0", "porosity: 1.2"), "effects.air_drag.porosity", {"must be in (0, 1]"});
-  expect_error(edit(kBase, "porosity: 1.0", "porosity: local"), "effects.air_drag.porosity", {"not implemented"});
-  expect_error(edit(kBase, "kind: jet", "kind: vortex"), "effects.air_drag.field.kind", {"unknown value 'vortex'", "uniform, jet"});
+  expect_error(edit(kBase, "porosity: 1.0", "porosity: local"), "effects.air_drag.porosity", {"needs field kind darcy"});
+  expect_error(edit(kBase, "kind: jet", "kind: vortex"), "effects.air_drag.field.kind", {"unknown value 'vortex'", "uniform, jet, darcy"});
   expect_error(edit(kBase, "slot_width: 0.01", "slot_width: 0"), "effects.air_drag.field.slot_width", {"must be positive"});
   expect_error(edit(kBase, "spread: 8", "spread: 90"), "effects.air_drag.field.spread", {"[0, 90)"});
   expect_error(edit(kBase, "direction: [0, -2]", "direction: [0, 0]"), "effects.air_drag.field.direction", {"zero vector"});
@@ -336,3 +336,41 @@ TEST(EffectsConfig, Errors) {
 }
 
 }  // namespace
+
+// The two-way field (tests/physics/test_darcy.cpp for its physics).
+const std::string kDarcyField =
+    "{kind: darcy, speed: 20, grid: {lo: [0, 0], hi: [0.1, 0.1]}, cell: 0.01, inlet: {lo: [0.04, 0.09], hi: [0.06, 0.1]},\n"
+    "             vents: [{lo: [0, 0], hi: [0.1, 0.01]}], solids: [{lo: [0.07, 0.05], hi: [0.1, 0.06]}], update_interval: 2.0e-4}";
+
+std::string darcy_case(const std::string& field, const std::string& porosity = "    porosity: local\n") {
+  return edit(edit(kBase, "    porosity: 1.0\n", porosity),
+              "{kind: jet, slot_center: [0.05, 0.1], slot_width: 0.01, direction: [0, -2], speed: 10, spread: 8, profile: gaussian, length: 0.1, vent_band: 0.01, start: 0.001, ramp: 0.002}",
+              field);
+}
+
+TEST(EffectsConfig, DarcyFieldParses) {
+  const auto cfg = io::parse_case(darcy_case(kDarcyField), "case.yaml");
+  const auto& f = cfg.effects.air_drag.field;
+  EXPECT_EQ(f.kind, "darcy");
+  EXPECT_DOUBLE_EQ(f.speed, 20);
+  EXPECT_DOUBLE_EQ(f.darcy.cell, 0.01);
+  EXPECT_DOUBLE_EQ(f.darcy.grid.hi[1], 0.1);
+  EXPECT_DOUBLE_EQ(f.darcy.inlet.lo[0], 0.04);
+  ASSERT_EQ(f.darcy.vents.size(), 1u);
+  ASSERT_EQ(f.darcy.solids.size(), 1u);
+  EXPECT_DOUBLE_EQ(f.darcy.solids[0].lo[0], 0.07);
+  EXPECT_DOUBLE_EQ(f.darcy.update_interval, 2.0e-4);
+  EXPECT_NO_THROW(io::parse_case(darcy_case(kDarcyField, ""), "case.yaml"));  // porosity may be left out
+}
+
+TEST(EffectsConfig, DarcyFieldErrors) {
+  expect_error(darcy_case(kDarcyField, "    porosity: 0.5\n"), "effects.air_drag.porosity", {"uses its cells' porosity"});
+  expect_error(darcy_case(edit(kDarcyField, "cell: 0.01", "cell: 0.03")), "effects.air_drag.field.cell", {"whole multiples of the cell"});
+  expect_error(darcy_case(edit(kDarcyField, "vents: [{lo: [0, 0], hi: [0.1, 0.01]}]", "vents: []")), "effects.air_drag.field.vents",
+               {"at least one vent"});
+  expect_error(darcy_case(edit(kDarcyField, " inlet: {lo: [0.04, 0.09], hi: [0.06, 0.1]},", "")), "effects.air_drag.field.inlet",
+               {"missing required key"});
+  expect_error(darcy_case(edit(kDarcyField, "inlet: {lo: [0.04, 0.09], hi: [0.06, 0.1]}", "inlet: {lo: [0.04, 0.09, 0], hi: [0.06, 0.1]}")),
+               "effects.air_drag.field.inlet.lo", {"expected 2 numbers"});
+  expect_error(darcy_case(edit(kDarcyField, "speed: 20,", "speed: 20, slot_width: 0.02,")), "effects.air_drag.field.slot_width", {"unknown key"});
+}

@@ -21,6 +21,8 @@ double di_felice_cd(double re);   // (0.63 + 4.8 / sqrt(Re))^2
 double di_felice_chi(double re);  // 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2); 3.7 at Re = 0
 // Drag on one sphere (N); finite at w -> 0 (the Stokes-like limit is taken without dividing by Re).
 Vec3 di_felice_force(const Vec3& w, double radius, double eps, double rho_g, double mu);
+// |F| / |w| (N s / m) at relative speed |w| >= 0; at 0 the Stokes-like limit 5.76 pi mu R eps^(-1.7) / eps.
+double di_felice_coefficient(double speed, double radius, double eps, double rho_g, double mu);
 
 // The prescribed gas velocity u(x, t) (m/s), with the config's choices resolved once.
 class GasField {

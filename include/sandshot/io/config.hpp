@@ -238,8 +238,25 @@ struct StopConfig {
 };
 
 // `effects.air_drag` (cases/README.md, "Effects"): one-way drag of a prescribed gas field on the particles.
+// An axis-aligned box in x-y (in 3-D spanning the whole depth); a cell centre is inside when lo <= x < hi.
+struct BoxXY {
+  std::array<double, 2> lo{0, 0}, hi{0, 0};  // m
+  bool contains(double x, double y) const { return x >= lo[0] && x < hi[0] && y >= lo[1] && y < hi[1]; }
+};
+
+// field kind darcy: the gas solved on square cells in x-y through the local porosity (cases/README.md
+// "Air drag"); the gas enters the inlet cells through their upper faces at `speed` over the inlet's width
+// and leaves through the vent cells (pressure 0); solid cells and the grid's sides are impermeable.
+struct DarcyFieldConfig {
+  BoxXY grid;                              // m, the cells' extent (a whole number of cells per side)
+  double cell = 0;                         // m, cell side
+  BoxXY inlet;                             // cells whose centres lie inside get the inflow
+  std::vector<BoxXY> vents, solids;
+  double update_interval = 1e-4;           // s between solves (the bed moves little in between)
+};
+
 struct GasFieldConfig {
-  std::string kind = "uniform";            // "uniform" or "jet"
+  std::string kind = "uniform";            // "uniform", "jet" or "darcy"
   Vec3 velocity = Vec3::Zero();            // uniform: m/s
   // jet: planar jet from a slot (in the x-y plane; in 3-D the slot is infinitely long in z)
   Vec3 slot_center = Vec3::Zero();         // m, centre of the slot
@@ -250,6 +267,8 @@ struct GasFieldConfig {
   std::string profile = "top_hat";         // "top_hat" or "gaussian"
   double length = std::numeric_limits<double>::infinity();  // m, slot to floor along the axis
   double vent_band = 0;                    // m, the axial velocity falls linearly to 0 over this band above the floor
+  // darcy: `speed` is the superficial gas speed through the inlet's width
+  DarcyFieldConfig darcy;
   // both: time modulation
   double start = 0;                        // s, gas on from here
   double ramp = 0;                         // s, linear rise to full speed
@@ -261,7 +280,8 @@ struct AirDragConfig {
   double gas_density = 1.2;                // kg/m^3
   double gas_viscosity = 1.8e-5;           // Pa s
   std::string law = "di_felice";
-  double porosity = 1.0;                   // voidage eps in the law (a constant: one-way coupling)
+  double porosity = 1.0;                   // voidage eps in the law (a constant) for uniform and jet fields;
+                                           // a darcy field uses its cells' porosity (two-way)
   GasFieldConfig field;
 };
 
