@@ -1,5 +1,6 @@
 #include <sandshot/cases/filling.hpp>
 #include <sandshot/cases/probes.hpp>
+#include <sandshot/effects/darcy.hpp>
 
 #include <mpi.h>
 
@@ -165,6 +166,10 @@ void FillingProbe::attach(engine::Simulation& sim) {
         for (std::size_t r = 0; r < nr; ++r) fill_[r].push_back(st->second[k + 1 + r]);
       }
   }
+  if (restored) {
+    const auto gp = extra.find("probe.filling.gas");
+    if (gp != extra.end() && gp->second.size() == times_.size()) gas_pressure_ = gp->second;
+  }
   const FrontGrid g(c_.flow_front);
   for (std::size_t k = 0; k < fronts_.size(); ++k) {
     const auto f = extra.find("probe.front." + c_.flow_front.at[k].label);
@@ -234,6 +239,10 @@ void FillingProbe::evaluate(engine::Simulation& sim) {
       std::vector<double>& row = sim.extra_state()["probe.filling.series"];
       row.push_back(t);
       for (std::size_t r = 0; r < nr; ++r) fill_[r].push_back(fill[r]), row.push_back(fill[r]);
+      if (const auto* gas = sim.darcy_gas()) {  // every rank holds the same solved field
+        gas_pressure_.push_back(gas->inlet_pressure());
+        sim.extra_state()["probe.filling.gas"] = gas_pressure_;
+      }
       next_sample_ = std::floor((t + 0.5 * dt) / f.sample_every) + 1;
       changed = true;
     }
@@ -260,6 +269,8 @@ std::string FillingProbe::json() const {
   if (c_.filling.enabled)
     for (std::size_t r = 0; r < c_.regions.size(); ++r)
       parts.push_back(json_series("fill_" + c_.regions[r].name, times_, fill_[r], "1"));
+  if (!gas_pressure_.empty() && gas_pressure_.size() == times_.size())
+    parts.push_back(json_series("gas_inlet_pressure", times_, gas_pressure_, "Pa"));
   const FrontGrid g(c_.flow_front);
   for (std::size_t k = 0; k < fronts_.size(); ++k) {
     const std::string name = "front_" + c_.flow_front.at[k].label;

@@ -229,6 +229,13 @@ void DarcyGas::solve(double inflow_per_depth) {
     }
 }
 
+double DarcyGas::inlet_pressure() const {
+  double sum = 0.0;
+  for (std::size_t c = 0; c < kind_.size(); ++c)
+    if (inlet_[c]) sum += pressure_[c];
+  return sum / inlet_cells_;
+}
+
 void DarcyGas::cell_velocities(const std::vector<double>& fx, const std::vector<double>& fy) {
   for (int j = 0; j < ny_; ++j)
     for (int i = 0; i < nx_; ++i) {

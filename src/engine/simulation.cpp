@@ -158,8 +158,8 @@ void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
   }
   if (config_.effects.air_drag.enabled && config_.effects.air_drag.field.kind == "darcy") {
     try {
-      auto gas = std::make_shared<effects::DarcyGas>(config_.effects.air_drag, config_.domain, dimension_, comm_);
-      body_forces_.push_back([gas](ParticleStore& p, std::size_t n, double t) { gas->apply(p, n, t); });
+      darcy_gas_ = std::make_shared<effects::DarcyGas>(config_.effects.air_drag, config_.domain, dimension_, comm_);
+      body_forces_.push_back([gas = darcy_gas_](ParticleStore& p, std::size_t n, double t) { gas->apply(p, n, t); });
     } catch (const std::invalid_argument& e) {
       throw io::ConfigError(config_.file + ": effects.air_drag.field: " + e.what());
     }

@@ -208,6 +208,13 @@ TEST(DarcyGas, SphereInAnEmptyColumnReachesItsSlipVelocity) {
   }
   const double slip = 0.5 * (lo + hi);
   sim.run_steps(30000);
+  // The gas's inlet pressure: the series sum over the column's two faces, each at the mean resistance of
+  // its cells (all empty but the sphere's; the vent cell's speed is half, but an empty cell's R does not
+  // depend on it).
+  const double r_open = 12 * kMu / (h * h), r_mid = cell_resistance(1, r, h * h * depth, h, U);
+  const double p_inlet = U * h * (0.5 * (r_mid + r_open) + 0.5 * (r_mid + r_open));
+  ASSERT_NE(sim.darcy_gas(), nullptr);
+  EXPECT_NEAR(sim.darcy_gas()->inlet_pressure(), p_inlet, 1e-6 * p_inlet);
   const double v_y = sandshot::testing::state_of(sim, 0).v.y();
   const double measured = -U / eps - v_y;  // particle speed down minus the gas's interstitial speed
   std::printf("[DarcyGas sphere] slip %.6f m/s against %.6f (bisection; pressure push %.2e of the weight), rel. error %.2e\n", measured,

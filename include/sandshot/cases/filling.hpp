@@ -46,6 +46,8 @@ class FillingProbe {
   // Time series: sample times and, per region (config order), fill fractions.
   const std::vector<double>& sample_times() const { return times_; }
   const std::vector<double>& fill_series(std::size_t region) const { return fill_[region]; }
+  // The two-way gas's inlet pressure at the sample times (Pa; empty without a darcy field).
+  const std::vector<double>& gas_pressure_series() const { return gas_pressure_; }
   // Front profiles per flow_front.at entry (config order): captured time (NaN if not yet) and heights.
   double front_time(std::size_t k) const;
   const FrontProfile& front(std::size_t k) const { return fronts_[k]; }
@@ -64,6 +66,7 @@ class FillingProbe {
   std::vector<double> measure_;         // per region: area or volume
   // Per event: primary and robust fire times, start of the current stretch at/above a threshold (-1 = none).
   std::vector<double> primary_, robust_, above_since_;
+  std::vector<double> gas_pressure_;    // per sample, with a darcy field (extra_state "probe.filling.gas")
   double next_sample_ = 0;              // index of the next sample (n * sample_every)
   std::vector<double> times_;
   std::vector<std::vector<double>> fill_;

@@ -50,6 +50,7 @@ class DarcyGas {
   double resistance(int cell) const { return resistance_[static_cast<std::size_t>(cell)]; }  // Pa s / m^2
   Vec3 superficial_velocity(int cell) const { return q_[static_cast<std::size_t>(cell)]; }    // m/s
   Vec3 pressure_gradient(int cell) const { return -resistance(cell) * superficial_velocity(cell); }
+  double inlet_pressure() const;                     // Pa, mean over the inlet cells at the last solve
   double inflow() const { return inflow_; }          // m^2/s per unit depth at the last solve
   double vent_outflow() const { return vent_out_; }  // m^2/s per unit depth leaving through the vents
   double open_resistance() const { return r_open_; }

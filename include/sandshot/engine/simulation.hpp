@@ -25,6 +25,10 @@
 #include <string>
 #include <vector>
 
+namespace sandshot::effects {
+class DarcyGas;
+}
+
 namespace sandshot::engine {
 
 // Wall-clock seconds per phase of the loop (this rank).
@@ -96,6 +100,8 @@ class Simulation {
   // State
   const io::CaseConfig& config() const { return config_; }
   MPI_Comm comm() const { return comm_; }
+  // The two-way gas of effects.air_drag (field kind darcy), or null.
+  const effects::DarcyGas* darcy_gas() const { return darcy_gas_.get(); }
   int rank() const { return rank_; }
   int ranks() const { return nranks_; }
   double time() const { return time_; }
@@ -175,6 +181,7 @@ class Simulation {
   std::size_t lost_total_ = 0, removed_total_ = 0;
   std::vector<Hook> hooks_;
   std::vector<BodyForce> body_forces_;
+  std::shared_ptr<effects::DarcyGas> darcy_gas_;
   bool bridging_ = false;  // some law attracts beyond contact
   bool rolling_ = false;   // some law has rolling resistance
   std::vector<ParticleSeed> pending_add_;  // inserted at the next rebuild
