@@ -25,8 +25,9 @@ effects:
       (superficial speed, the same prior as air_drag's jet) and leaving through vents in the floor (a
       CHOICE, as the jet's floor: the paper gives no vent positions); the ribs are impermeable. Unlike the
       jet, the air goes around the dense bed and pushes on it with the pressure gradient (cases/README.md
-      "Air drag"). On this case at 60 m/s, seed 3, one run: t1 0.044 s, t4 0.113 s, t8 0.262 s against the
-      jet's 0.047, 0.139, 0.243 s and the base ensemble's 0.064, 0.128, 0.260 s
+      "Air drag"). On this case at 60 m/s (seeds 3-6, against the base ensemble of tests/cases): robust t1
+      17 ms, t4 15 ms (2.9 sd of the difference) and t8 3 ms earlier; the jet at 60 m/s (same seeds): t1 12 ms,
+      t8 13 ms (2.9 sd) earlier, t4 unchanged (+0.3 ms)
     set: ["effects.air_drag={gas: {density: 1.2, viscosity: 1.8e-5}, field: {kind: darcy, speed: {value}, grid: {lo: [0, 0], hi: [0.12, 0.125]}, cell: 0.005, inlet: {lo: [0.048, 0.12], hi: [0.072, 0.125]}, vents: [{lo: [0, 0], hi: [0.12, 0.005]}], solids: [{lo: [0.105, 0.025], hi: [0.12, 0.03]}, {lo: [0.105, 0.05], hi: [0.12, 0.055]}, {lo: [0.105, 0.075], hi: [0.12, 0.08]}]}}"]
     parameter: {name: slot_gas_speed, unit: m/s, prior: [0, 100], baseline: 0}
   wall_cohesion:
