@@ -206,7 +206,8 @@ set_tests_properties(diagnose_withheld_long PROPERTIES LABELS "diagnose;long" TI
 # long: the same check on the 3-D test bed (chamber_3d_bed.yaml, cases/README.md "Diagnosis"): twenty
 # withheld cases over its five effects (four per effect), a null and an out-of-catalogue case; observables
 # t1..t6 (robust) and the chamber's fill against time (the bed's shot is cut at 0.17 s), time noise 1 ms
-# (a 1000 fps camera: the bed's times are a quarter of the full chamber's). ~1.2 h on 2 cores.
+# (a 1000 fps camera: the bed's times are a quarter of the full chamber's). ~1.5 h on 2 cores; it fails
+# today (hit rate 0.75, cases/README.md "Diagnosis").
 add_test(NAME diagnose_withheld_bed_long
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
                  --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_3d_bed.yaml
