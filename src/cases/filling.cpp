@@ -85,9 +85,7 @@ double region_measure(const io::RegionConfig& r, int dimension, double z_extent)
   return dimension == 2 ? area : area * z_extent;
 }
 
-bool inside(const io::RegionConfig& r, const Vec3& x) {
-  return x.x() >= r.lo[0] && x.x() < r.hi[0] && x.y() >= r.lo[1] && x.y() < r.hi[1];
-}
+bool inside(const io::RegionConfig& r, const Vec3& x) { return r.contains(x.x(), x.y()); }
 
 double solid_fraction(const std::vector<engine::ParticleState>& all, const io::RegionConfig& r, int dimension,
                       double z_extent) {

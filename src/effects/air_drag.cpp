@@ -36,10 +36,15 @@ GasField::GasField(const io::GasFieldConfig& config)
     : cfg_(config), jet_(config.kind == "jet"), gaussian_(config.profile == "gaussian"),
       across_(-config.direction.y(), config.direction.x(), 0.0), tan_spread_(std::tan(config.spread * M_PI / 180.0)) {}
 
+double gas_on_fraction(const io::GasFieldConfig& f, double time) {
+  if (time < f.start || time >= f.end) return 0.0;
+  return f.ramp > 0.0 ? std::min(1.0, (time - f.start) / f.ramp) : 1.0;
+}
+
 Vec3 GasField::velocity(const Vec3& x, double time) const {
   const auto& f = cfg_;
-  if (time < f.start || time >= f.end) return Vec3::Zero();
-  const double on = f.ramp > 0.0 ? std::min(1.0, (time - f.start) / f.ramp) : 1.0;
+  const double on = gas_on_fraction(f, time);
+  if (on == 0.0) return Vec3::Zero();
   if (!jet_) return on * f.velocity;
   // Planar jet: axial coordinate xi from the slot along the axis d, cross coordinate eta along t = z x d.
   const Vec3 r = x - f.slot_center;
@@ -58,7 +63,7 @@ Vec3 GasField::velocity(const Vec3& x, double time) const {
 }
 
 AirDrag::AirDrag(io::AirDragConfig config, int dimension)
-    : cfg_(std::move(config)), field_(cfg_.field), dimension_(dimension), factor_(dimension == 2 ? 1.5 : 1.0) {}
+    : cfg_(std::move(config)), field_(cfg_.field), dimension_(dimension), factor_(disc_drag_factor(dimension)) {}
 
 Vec3 AirDrag::force(const Vec3& x, const Vec3& v, double radius, double time) const {
   Vec3 w = field_.velocity(x, time) - v;

@@ -25,7 +25,7 @@ constexpr double kPicardTolerance = 1e-6;
 }  // namespace
 
 DarcyGas::DarcyGas(io::AirDragConfig config, const io::DomainConfig& domain, int dimension, MPI_Comm comm)
-    : cfg_(std::move(config)), domain_(domain), dimension_(dimension), comm_(comm), factor_(dimension == 2 ? 1.5 : 1.0) {
+    : cfg_(std::move(config)), domain_(domain), dimension_(dimension), comm_(comm), factor_(disc_drag_factor(dimension)) {
   const double depth = domain.hi.z() - domain.lo.z();
   const auto& d = cfg_.field.darcy;
   h_ = d.cell;
@@ -79,7 +79,6 @@ DarcyGas::DarcyGas(io::AirDragConfig config, const io::DomainConfig& domain, int
     if (inlet_[c] && c + static_cast<std::size_t>(nx_) < n && kind_[c + static_cast<std::size_t>(nx_)] != Kind::solid)
       throw std::invalid_argument("darcy field: the gas enters the inlet cells through their upper faces, so the cell above each must be "
                                   "solid or outside the grid (put the inlet box in the grid's top row or under a solid box)");
-  solid_fraction_.assign(n, 0.0);
   grain_volume_.assign(n, 0.0);
   porosity_.assign(n, 1.0);
   resistance_.assign(n, r_open_);
@@ -116,26 +115,22 @@ void DarcyGas::update(const ParticleStore& p, std::size_t n_local, double time) 
   MPI_Allreduce(MPI_IN_PLACE, sums.data(), static_cast<int>(sums.size()), MPI_DOUBLE, MPI_SUM, comm_);
   for (std::size_t c = 0; c < n; ++c) {
     double phi = dimension_ == 3 ? sums[c] / cell_volume_ : kDiscToSphere * std::pow(sums[c] / (h_ * h_), 1.5);
-    phi = std::min(phi, kMaxSolidFraction);
-    solid_fraction_[c] = phi;
-    porosity_[c] = 1.0 - phi;
+    porosity_[c] = 1.0 - std::min(phi, kMaxSolidFraction);
     grain_volume_[c] = sums[2 * n + c] > 0.0 ? sums[n + c] / sums[2 * n + c] : 0.0;
   }
   const auto& f = cfg_.field;
-  double on = 0.0;
-  if (time >= f.start && time < f.end) on = f.ramp > 0.0 ? std::min(1.0, (time - f.start) / f.ramp) : 1.0;
-  solve(on * f.speed * (f.darcy.inlet.hi[0] - f.darcy.inlet.lo[0]));
+  solve(gas_on_fraction(f, time) * f.speed * (f.darcy.inlet.hi[0] - f.darcy.inlet.lo[0]));
   solved_ = true;
 }
 
 void DarcyGas::cell_resistances() {
   for (std::size_t c = 0; c < kind_.size(); ++c) {
     double r = r_open_;
-    if (solid_fraction_[c] > 0.0 && grain_volume_[c] > 0.0) {
+    if (grain_volume_[c] > 0.0) {  // grains in the cell
       const double eps = porosity_[c], speed = q_[c].norm();
       const double grain_radius = std::cbrt(3.0 * grain_volume_[c] / (4.0 * M_PI));
       const double per_grain = di_felice_coefficient(speed / eps, grain_radius, eps, cfg_.gas_density, cfg_.gas_viscosity);
-      r += solid_fraction_[c] / grain_volume_[c] * per_grain / (eps * eps);
+      r += (1.0 - eps) / grain_volume_[c] * per_grain / (eps * eps);
     }
     resistance_[c] = r;
   }

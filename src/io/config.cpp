@@ -1024,9 +1024,7 @@ class Parser {
       RegionConfig r;
       r.name = plain_name(rv, name);
       std::optional<Value> hv;
-      const BoxXY box = box_xy(rv, &hv);
-      r.lo = box.lo;
-      r.hi = box.hi;
+      static_cast<BoxXY&>(r) = box_xy(rv, &hv);
       for (int k = 0; k < 2; ++k)
         if (r.lo[static_cast<std::size_t>(k)] < cfg.domain.lo[k] - 1e-12 || r.hi[static_cast<std::size_t>(k)] > cfg.domain.hi[k] + 1e-12)
           hv->fail(std::string("the region reaches outside the domain on ") + axis_name(k));

@@ -214,6 +214,8 @@ TEST(DarcyGas, SphereInAnEmptyColumnReachesItsSlipVelocity) {
   const double r_open = 12 * kMu / (h * h), r_mid = cell_resistance(1, r, h * h * depth, h, U);
   const double p_inlet = U * h * (0.5 * (r_mid + r_open) + 0.5 * (r_mid + r_open));
   ASSERT_NE(sim.darcy_gas(), nullptr);
+  std::printf("[DarcyGas sphere] inlet pressure %.9g Pa against the series sum %.9g (rel. error %.1e)\n",
+              sim.darcy_gas()->inlet_pressure(), p_inlet, sim.darcy_gas()->inlet_pressure() / p_inlet - 1);
   EXPECT_NEAR(sim.darcy_gas()->inlet_pressure(), p_inlet, 1e-6 * p_inlet);
   const double v_y = sandshot::testing::state_of(sim, 0).v.y();
   const double measured = -U / eps - v_y;  // particle speed down minus the gas's interstitial speed

@@ -24,6 +24,11 @@ Vec3 di_felice_force(const Vec3& w, double radius, double eps, double rho_g, dou
 // |F| / |w| (N s / m) at relative speed |w| >= 0; at 0 the Stokes-like limit 5.76 pi mu R eps^(-1.7) / eps.
 double di_felice_coefficient(double speed, double radius, double eps, double rho_g, double mu);
 
+// The shot valve: 0 before field.start and from field.end, a linear rise over field.ramp, else 1.
+double gas_on_fraction(const io::GasFieldConfig& field, double time);
+// Force factor of a particle: 1.5 for a 2-D disc (its mass over the sphere's: the sphere's drag per unit mass).
+inline double disc_drag_factor(int dimension) { return dimension == 2 ? 1.5 : 1.0; }
+
 // The prescribed gas velocity u(x, t) (m/s), with the config's choices resolved once.
 class GasField {
  public:

@@ -73,7 +73,7 @@ class DarcyGas {
   std::vector<Kind> kind_;
   std::vector<char> inlet_;
   int inlet_cells_ = 0;
-  std::vector<double> solid_fraction_, grain_volume_, porosity_, resistance_, pressure_;
+  std::vector<double> grain_volume_, porosity_, resistance_, pressure_;  // grain_volume_ 0: no grains
   std::vector<Vec3> q_;
   double inflow_ = 0, vent_out_ = 0;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;

@@ -151,10 +151,15 @@ struct PileProbeConfig {
   long overlap_every = 1000;               // steps between samples of the largest overlap / R (0 = never)
 };
 
+// An axis-aligned box in x-y (in 3-D spanning the whole depth); a point is inside when lo <= x < hi.
+struct BoxXY {
+  std::array<double, 2> lo{0, 0}, hi{0, 0};  // m
+  bool contains(double x, double y) const { return x >= lo[0] && x < hi[0] && y >= lo[1] && y < hi[1]; }
+};
+
 // `probes.regions`: named axis-aligned boxes in x-y (in 3-D spanning the domain's whole z range).
-struct RegionConfig {
+struct RegionConfig : BoxXY {
   std::string name;
-  std::array<double, 2> lo{0, 0}, hi{0, 0};  // m, x-y corners; a centre is inside when lo <= x < hi on x and y
 };
 
 // One entry of `probes.filling.events`.
@@ -237,13 +242,6 @@ struct StopConfig {
   AfterEventConfig after_event;
 };
 
-// `effects.air_drag` (cases/README.md, "Effects"): one-way drag of a prescribed gas field on the particles.
-// An axis-aligned box in x-y (in 3-D spanning the whole depth); a cell centre is inside when lo <= x < hi.
-struct BoxXY {
-  std::array<double, 2> lo{0, 0}, hi{0, 0};  // m
-  bool contains(double x, double y) const { return x >= lo[0] && x < hi[0] && y >= lo[1] && y < hi[1]; }
-};
-
 // field kind darcy: the gas solved on square cells in x-y through the local porosity (cases/README.md
 // "Air drag"); the gas enters the inlet cells through their upper faces at `speed` over the inlet's width
 // and leaves through the vent cells (pressure 0); solid cells and the grid's sides are impermeable.
@@ -255,6 +253,7 @@ struct DarcyFieldConfig {
   double update_interval = 1e-4;           // s between solves (the bed moves little in between)
 };
 
+// `effects.air_drag.field` (cases/README.md, "Air drag"): a prescribed gas field, or the darcy solve.
 struct GasFieldConfig {
   std::string kind = "uniform";            // "uniform", "jet" or "darcy"
   Vec3 velocity = Vec3::Zero();            // uniform: m/s
@@ -269,12 +268,13 @@ struct GasFieldConfig {
   double vent_band = 0;                    // m, the axial velocity falls linearly to 0 over this band above the floor
   // darcy: `speed` is the superficial gas speed through the inlet's width
   DarcyFieldConfig darcy;
-  // both: time modulation
+  // every kind: time modulation (the shot valve)
   double start = 0;                        // s, gas on from here
   double ramp = 0;                         // s, linear rise to full speed
   double end = std::numeric_limits<double>::infinity();  // s, gas off from here
 };
 
+// `effects.air_drag` (cases/README.md, "Effects"): Di Felice drag of the gas on the particles.
 struct AirDragConfig {
   bool enabled = false;                    // true when `effects.air_drag` is given (and not enabled: false)
   double gas_density = 1.2;                // kg/m^3
