@@ -180,7 +180,8 @@ set_tests_properties(diagnose_smoke PROPERTIES LABELS diagnose TIMEOUT 900 ENVIR
 # synthetic observations with an effect switched on at a random parameter, diagnosed without being told,
 # scored against the detection limit the diagnosis reports (cases/README.md "Diagnosis").
 # CI: a fixed-seed subset that guards what works: seed 5 (chosen before running for a detectable draw)
-# withholds air drag at 67 m/s (found: 61.5 +- 13.5), plus a null case; two candidate effects, ~4 min on
+# withholds air drag at 67 m/s (found: 55.8 +- 15.6, detection limit 54, with session 7's process
+# scatter and split; 61.5 +- 13.5 before), plus a null case; two candidate effects, ~4 min on
 # 2 cores. Its second draw (bridge range 0.22, beyond the detection limit) got "not explained by the
 # catalogue" when run with --cases 2 (2026-12-13): a known failure of issue 6, in the long test's table.
 # The runs are deterministic (fixed seeds, fixed rank count), so this subset repeats exactly.
@@ -206,13 +207,14 @@ set_tests_properties(diagnose_withheld_long PROPERTIES LABELS "diagnose;long" TI
 # long: the same check on the 3-D test bed (chamber_3d_bed.yaml, cases/README.md "Diagnosis"): twenty
 # withheld cases over its five effects (four per effect), a null and an out-of-catalogue case; observables
 # t1..t6 (robust) and the chamber's fill against time (the bed's shot is cut at 0.17 s), time noise 1 ms
-# (a 1000 fps camera: the bed's times are a quarter of the full chamber's). ~1.5 h on 2 cores; it fails
-# today (hit rate 0.75, cases/README.md "Diagnosis").
+# (a 1000 fps camera: the bed's times are a quarter of the full chamber's); out of catalogue: the sand
+# enters at packing 0.52 instead of 0.60 (the measured bed packing, cases/README.md; the particle friction
+# 0.5 -> 0.2 of the 2-D check is below this bed's noise). ~1.5 h on 2 cores; result in cases/README.md.
 add_test(NAME diagnose_withheld_bed_long
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
                  --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_3d_bed.yaml
                  --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_3d_bed.yaml --work diagnose_withheld_bed_long
-                 --cases 20 --seed 7 --null --out-of-catalogue interactions.0.friction=0.2
+                 --cases 20 --seed 7 --null --out-of-catalogue sources.0.packing_fraction=0.52
                  --observables "t1_robust,t2_robust,t3_robust,t4_robust,t5_robust,t6_robust,fill_chamber"
                  --noise "s=0.001,m=0.002,1=0.02" --diagnose-args "--ensemble 6" --min-hit-rate 0.8 --min-detectable 4
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

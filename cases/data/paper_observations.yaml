@@ -10,7 +10,7 @@ observables:
     value: 0.054
     unit: m
     uncertainty: 0.002
-    n: 3
+    realizations: 3
     source: "Section 4.5, Fig. 8: mean of three sand-pile experiments, sigma = 2 mm, tolerance +-2.0 mm"
     uncertainty_basis: "the paper's standard deviation of the three experiments (equal to its stated laser-on-ruler tolerance)"
     case: cases/sand_pile/sand_pile_2d.yaml

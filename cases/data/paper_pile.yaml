@@ -8,5 +8,5 @@ observables:
     unit: m
     uncertainty: 0.002
     region: pile
-    n: 3
+    realizations: 3
     source: "Section 4.5, Fig. 8: mean of three sand-pile experiments, sigma = 2 mm"

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <set>
 
 namespace sandshot::diagnose {
@@ -145,6 +146,16 @@ std::vector<double> noise_floor(const std::vector<double>& pooled_sd, const Ense
   return f;
 }
 
+std::vector<double> with_process_scatter(const std::vector<double>& floor, const std::vector<double>& pooled_sd,
+                                         const std::vector<Component>& comps) {
+  std::vector<double> out(comps.size(), 0.0);
+  for (std::size_t i = 0; i < comps.size(); ++i) {
+    const double f = floor_of(floor, i), p = i < pooled_sd.size() && std::isfinite(pooled_sd[i]) ? pooled_sd[i] : 0.0;
+    out[i] = std::sqrt(f * f + p * p / std::max(1, comps[i].realizations));
+  }
+  return out;
+}
+
 double chi2_of(const std::vector<Gap>& g, const std::vector<char>& mask, int* dof) {
   double chi2 = 0;
   int n = 0;
@@ -249,18 +260,18 @@ std::vector<char> calibration_mask(const std::vector<Component>& comps, const st
     for (std::size_t i = 0; i < comps.size(); ++i) mask[i] = names.count(comps[i].observation) ? 1 : 0;
     return mask;
   }
-  // Whole observations alternate (even -> calibration), so a held-out profile or series is held out
-  // entirely; a file with a single observation alternates its points instead.
-  std::vector<std::string> order;
+  std::map<std::string, std::size_t> points;  // per multi-point observation: its number of components
   for (const auto& c : comps)
-    if (order.empty() || order.back() != c.observation) order.push_back(c.observation);
-  if (order.size() >= 2) {
-    for (std::size_t i = 0; i < comps.size(); ++i) {
-      const auto pos = std::find(order.begin(), order.end(), comps[i].observation) - order.begin();
-      mask[i] = pos % 2 == 0 ? 1 : 0;
+    if (c.kind != Kind::scalar) ++points[c.observation];
+  std::map<std::string, std::size_t> seen;
+  std::size_t scalars = 0;
+  for (std::size_t i = 0; i < comps.size(); ++i) {
+    if (comps[i].kind == Kind::scalar) {
+      mask[i] = scalars++ % 2 == 0 ? 1 : 0;
+    } else {
+      const std::size_t n = points[comps[i].observation], k = seen[comps[i].observation]++;
+      mask[i] = 2 * k < n ? 1 : 0;  // the first ceil(n/2) points
     }
-  } else {
-    for (std::size_t i = 0; i < comps.size(); ++i) mask[i] = i % 2 == 0 ? 1 : 0;
   }
   return mask;
 }
@@ -351,6 +362,8 @@ PairFit fit_pair(const ResponseSurface& a, double off_a, const ResponseSurface& 
   return f;
 }
 
+bool consistent_with_off(double theta, double sigma, double off) { return std::abs(theta - off) < 2 * sigma; }
+
 Verdict decide(double chi2_before, int dof_before, double chi2_held_before, const std::vector<Candidate>& candidates,
                double alpha, double min_improvement) {
   Verdict v;
@@ -374,7 +387,7 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
   if (no_held) {
     std::vector<const Candidate*> closing;
     for (const auto& c : candidates)
-      if (c.parameters == 1 && !c.at_prior_edge && chi2_before - c.chi2_cal >= min_improvement &&
+      if (c.parameters == 1 && !c.at_prior_edge && !c.consistent_with_off && chi2_before - c.chi2_cal >= min_improvement &&
           chi2_survival(c.chi2_cal, std::max(1, c.dof_cal)) >= alpha)
         closing.push_back(&c);
     std::string names;
@@ -397,7 +410,7 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
   for (int parameters : {1, 2}) {
     const Candidate* best = nullptr;
     for (const auto& c : candidates) {
-      if ((c.parameters == 1) != (parameters == 1) || c.at_prior_edge) continue;
+      if ((c.parameters == 1) != (parameters == 1) || c.at_prior_edge || c.consistent_with_off) continue;
       const bool improves = chi2_held_before - c.chi2_held >= min_improvement;
       // The held-out gap within noise decides; the calibration chi2 of a few re-runs is too noisy to veto
       // (it is reported as p_after).
@@ -419,7 +432,8 @@ Verdict decide(double chi2_before, int dof_before, double chi2_held_before, cons
     v.effect = best_partial->name;
     v.p_after = p_total(*best_partial);
   }
-  v.reason = "no effect or pair of the catalogue brings the held-out gap within noise at a value inside its prior" +
+  v.reason = "no effect or pair of the catalogue brings the held-out gap within noise at a value inside its prior and "
+             "2 sigma away from off" +
              (best_partial ? " (best: " + best_partial->name + ", held-out chi2 " + std::to_string(chi2_held_before) + " -> " +
                                  std::to_string(best_partial->chi2_held) + ")"
                            : std::string());

@@ -353,13 +353,15 @@ void observe(const ObserveOptions& o, MPI_Comm comm) {
     for (std::size_t i = 0; i < first.values.size(); ++i) {
       const double sd = noise.sd(ob.unit, st.mean[i]);
       const double draw = g.next();  // drawn for every value, so the stream does not depend on NaNs
-      const double sim_var = st.n[i] > 1 ? st.sd[i] * st.sd[i] / st.n[i] : 0.0;
-      double u = std::sqrt(sd * sd + sim_var);
+      // The runs' own scatter is not in the uncertainty: `realizations` tells the diagnosis to add it
+      // (from its pooled design runs; an sd from the few runs here could be near zero by chance).
+      double u = sd;
       if (!(u > 0)) u = std::max(1e-9, 1e-6 * std::abs(st.mean[i]));  // never a zero uncertainty
       ob.values.push_back(std::isfinite(st.mean[i]) ? st.mean[i] + sd * draw : kNaN);
       ob.uncertainties.push_back(u);
     }
-    ob.note = "mean of " + std::to_string(st.n.empty() ? 0 : st.n[0]) + " runs plus N(0, noise); uncertainty = sqrt(noise^2 + sd^2/n)";
+    ob.realizations = static_cast<int>(runs.size());
+    ob.note = "mean of " + std::to_string(runs.size()) + " runs plus N(0, noise); uncertainty = the noise's sd";
     obs.items.push_back(std::move(ob));
   }
   if (comm_rank(comm) == 0)
@@ -519,7 +521,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
       for (std::size_t p = 0; p < t.size(); ++p, at += static_cast<std::size_t>(o.repeats)) pool(at, static_cast<std::size_t>(o.repeats));
     for (std::size_t i = 0; i < comps.size(); ++i) pooled[i] = dof[i] > 0 ? std::sqrt(ss[i] / dof[i]) : 0.0;
   }
-  const std::vector<double> floor = noise_floor(pooled, base);
+  const std::vector<double> floor = with_process_scatter(noise_floor(pooled, base), pooled, comps);
   const std::vector<Gap> before = gaps(comps, base, floor);
   int dof_before = 0, dof_held_before = 0;
   const double chi2_before = chi2_of(before, {}, &dof_before);
@@ -556,11 +558,14 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   std::vector<std::size_t> order(er.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return er[a].fit.chi2_held < er[b].fit.chi2_held; });
-  // A fit at an end of its prior is never named (decide, rule (c)), so it is not re-run either: the
-  // re-runs go to the best fits inside their priors.
+  // A fit at an end of its prior or within 2 sigma of off is never named (decide, rules (c), (d)), so it
+  // is not re-run either: the re-runs go to the best fits that could be named.
+  const auto nameable = [&](const EffectResult& r) {
+    return !r.fit.at_prior_edge && !consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off);
+  };
   std::vector<std::size_t> verifiable;
   for (std::size_t i : order)
-    if (!er[i].fit.at_prior_edge) verifiable.push_back(i);
+    if (nameable(er[i])) verifiable.push_back(i);
   const std::size_t n_verify = std::min<std::size_t>(static_cast<std::size_t>(std::max(0, o.verify)), verifiable.size());
   const bool gap_significant = chi2_survival(chi2_before, dof_before) < o.alpha;
   std::vector<RunRequest> vreq;
@@ -573,7 +578,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
           vreq.push_back(q);
     }
   // Pair of the two best singles (additive surrogate), verified likewise.
-  bool have_pair = false;
+  bool have_pair = false, pair_near_off = false;
   PairFit pair;
   std::string pair_name;
   if (gap_significant && o.pairs && er.size() >= 2) {
@@ -581,7 +586,9 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     const auto& b = er[order[1]];
     pair = fit_pair(a.surface, a.spec->off, b.surface, b.spec->off, base, comps, cal, floor);
     pair_name = a.spec->name + "+" + b.spec->name;
-    have_pair = !pair.at_prior_edge;  // an edge fit cannot be named: not re-run
+    pair_near_off = consistent_with_off(pair.theta_a, pair.sigma_a, a.spec->off) ||
+                    consistent_with_off(pair.theta_b, pair.sigma_b, b.spec->off);
+    have_pair = !pair.at_prior_edge && !pair_near_off;  // a pair that cannot be named is not re-run
     auto sets = effect_sets(*a.spec, pair.theta_a);
     for (const auto& s : effect_sets(*b.spec, pair.theta_b)) sets.push_back(s);
     for (int k = 0; k < o.ensemble && have_pair; ++k)
@@ -595,7 +602,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     std::vector<std::vector<double>> runs;
     for (int k = 0; k < count; ++k) runs.push_back(logical(vres, vat++));
     const auto st = ensemble_stats(runs);
-    return gaps(comps, st, noise_floor(pooled, st));
+    return gaps(comps, st, with_process_scatter(noise_floor(pooled, st), pooled, comps));
   };
   std::vector<Candidate> candidates;
   for (std::size_t v = 0; v < n_verify && gap_significant; ++v) {
@@ -623,6 +630,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     c.dof_cal = r.verified ? r.verified_dof_cal : r.fit.dof_cal;
     c.dof_held = r.verified ? r.verified_dof_held : r.fit.dof_held;
     c.at_prior_edge = r.fit.at_prior_edge;
+    c.consistent_with_off = consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off);
     // A candidate that was not re-run cannot be named: its surrogate numbers only rank it.
     if (!r.verified && gap_significant) {
       c.chi2_held = std::max(c.chi2_held, chi2_held_before);
@@ -631,7 +639,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     candidates.push_back(c);
   }
   if (have_pair)
-    candidates.push_back(Candidate{pair_name, 2, pair_chi2_cal, pair_chi2_held, pair_dof_cal, pair_dof_held, pair.at_prior_edge});
+    candidates.push_back(Candidate{pair_name, 2, pair_chi2_cal, pair_chi2_held, pair_dof_cal, pair_dof_held, pair.at_prior_edge, pair_near_off});
   const Verdict verdict = decide(chi2_before, dof_before, chi2_held_before, candidates, o.alpha);
   say(comm, "verdict: " + verdict.kind + (verdict.effect.empty() ? "" : " (" + verdict.effect + ")") + ": " + verdict.reason);
 
@@ -685,7 +693,8 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
         << "], \"off\": " << num(r.spec->off) << ", \"design\": [";
       for (std::size_t p = 0; p < thetas[e].size(); ++p) j << (p ? ", " : "") << num(thetas[e][p]);
       j << "], \"fitted\": " << num(r.fit.theta) << ", \"sigma\": " << num(r.fit.sigma) << ", \"at_prior_edge\": "
-        << (r.fit.at_prior_edge ? "true" : "false") << ", \"detection_limit\": " << num(r.detection) << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
+        << (r.fit.at_prior_edge ? "true" : "false") << ", \"consistent_with_off\": "
+        << (consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off) ? "true" : "false") << ", \"detection_limit\": " << num(r.detection) << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
         << ", \"chi2_held\": " << num(r.fit.chi2_held) << "}, \"verified\": " << (r.verified ? "true" : "false");
       const double ch = r.verified ? r.verified_chi2_held : r.fit.chi2_held;
       const int dh = r.verified ? r.verified_dof_held : r.fit.dof_held;
@@ -728,7 +737,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     for (const auto& r : er) {
       const auto& after = r.verified ? r.verified_after : r.fit.after;
       md << "| " << r.spec->name << " | " << r.spec->parameter << " (" << r.spec->unit << ") | " << num(r.fit.theta)
-         << (r.fit.at_prior_edge ? " (prior edge)" : "") << " | " << num(r.fit.sigma) << " | "
+         << (r.fit.at_prior_edge ? " (prior edge)" : consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off) ? " (within 2 sigma of off)" : "") << " | " << num(r.fit.sigma) << " | "
          << (std::isfinite(r.detection) ? num(r.detection) : std::string("beyond the prior")) << " | " << num(chi2_held_before)
          << " -> " << num(r.verified ? r.verified_chi2_held : r.fit.chi2_held) << " | "
          << num(1 - rms_z(after, held) / rms_z(before, held)) << " | " << num(1 - rms_z(after, {}) / rms_z(before, {}))

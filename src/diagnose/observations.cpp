@@ -94,7 +94,7 @@ Observations load_observations(const std::string& path) {
   const YAML::Node items = root["observables"];
   if (!items || !items.IsMap() || items.size() == 0) fail(path, "observables", "expected a non-empty map of named observables");
   static const std::set<std::string> item_keys = {"value", "unit", "uncertainty", "x", "t", "observable", "region",
-                                                  "n", "source", "uncertainty_basis", "case", "note", "set"};
+                                                  "realizations", "source", "uncertainty_basis", "case", "note", "set"};
   for (const auto& kv : items) {
     Observation o;
     o.name = kv.first.as<std::string>();
@@ -113,6 +113,12 @@ Observations load_observations(const std::string& path) {
     o.region = m["region"] ? m["region"].as<std::string>() : o.name;
     if (m["source"]) o.note = m["source"].as<std::string>();
     if (m["note"]) o.note = m["note"].as<std::string>();
+    if (m["realizations"]) {
+      const double r = number(m["realizations"], path, key + ".realizations");
+      if (!(r >= 1) || r != std::floor(r) || r > 1e6)
+        fail(path, key + ".realizations", "must be a whole number >= 1 (how many independent shots or runs the value averages)");
+      o.realizations = static_cast<int>(r);
+    }
     if (m["set"]) {
       if (!m["set"].IsSequence()) fail(path, key + ".set", "expected a sequence of key=value case overrides");
       for (const auto& a : m["set"]) {
@@ -172,6 +178,7 @@ void write_observations(const std::string& path, const Observations& obs, const 
       s << "    " << (o.kind == Kind::profile ? "x" : "t") << ": " << list(o.coordinates) << "\n";
       s << "    value: " << list(o.values) << "\n    uncertainty: " << list(o.uncertainties) << "\n";
     }
+    if (o.realizations != 1) s << "    realizations: " << o.realizations << "\n";
     if (!o.note.empty()) s << "    note: " << quoted(o.note) << "\n";
     if (!o.set.empty()) {
       s << "    set: [";
@@ -238,6 +245,7 @@ std::vector<Component> components(const Observations& obs, double window_width) 
       c.kind = o.kind;
       c.value = o.values[i];
       c.uncertainty = o.uncertainties[i];
+      c.realizations = o.realizations;
       c.unit = o.unit;
       c.region = o.region;
       c.label = o.name;

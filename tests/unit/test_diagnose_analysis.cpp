@@ -129,7 +129,7 @@ TEST(DiagnoseStats, FitRecoversTheParameterWithHonestUncertainty) {
   std::printf("coverage %d/%d, mean sigma %.3f\n", within, trials, sigma_sum / trials);
 }
 
-TEST(DiagnoseStats, CalibrationAlternatesWholeObservations) {
+TEST(DiagnoseStats, CalibrationAlternatesScalarsAndHalvesEachSeries) {
   Observations obs;
   for (int k = 0; k < 3; ++k) {
     Observation o;
@@ -143,7 +143,9 @@ TEST(DiagnoseStats, CalibrationAlternatesWholeObservations) {
   const auto comps = components(obs);
   ASSERT_EQ(comps.size(), 5u);
   const auto m = calibration_mask(comps, {});
-  EXPECT_EQ(std::vector<char>(m.begin(), m.end()), (std::vector<char>{1, 0, 0, 0, 1}));
+  // o0 (first scalar) calibrates, o2 (second) is held out; the series o1 calibrates with its first two
+  // of three points and holds out the last.
+  EXPECT_EQ(std::vector<char>(m.begin(), m.end()), (std::vector<char>{1, 1, 1, 0, 0}));
   const auto named = calibration_mask(comps, {"o1"});
   EXPECT_EQ(std::vector<char>(named.begin(), named.end()), (std::vector<char>{0, 1, 1, 1, 0}));
   EXPECT_EQ(comps[1].label, "o1@t=0.1");
@@ -176,6 +178,13 @@ TEST(DiagnoseStats, VerdictNamesTheEffectOnlyWhenItBringsTheGapWithinNoise) {
   EXPECT_EQ(decide(150, 20, 80, edge).effect, "drag+psd");
   edge[2].at_prior_edge = true;
   EXPECT_EQ(decide(150, 20, 80, edge).kind, "not explained by the catalogue");
+  // Nor is a fit within 2 sigma of off (the calibration data do not see the effect).
+  std::vector<Candidate> faint = c;
+  faint[0].consistent_with_off = consistent_with_off(0.18, 0.14, 0.0);
+  EXPECT_TRUE(faint[0].consistent_with_off);
+  EXPECT_FALSE(consistent_with_off(0.39, 0.13, 0.0));
+  EXPECT_FALSE(consistent_with_off(0.1, 0.04, 0.5));  // off need not be the prior's low end
+  EXPECT_EQ(decide(150, 20, 80, faint).effect, "drag+psd");
 }
 
 TEST(DiagnoseStats, ChiSquareCriticalInvertsTheSurvival) {
@@ -220,12 +229,29 @@ TEST(DiagnoseStats, NoiseFloorRaisesEachEnsembleToThePooledSd) {
   EXPECT_EQ(f[1], 0.0);  // its own sd is larger than the pooled one: no floor
 }
 
+TEST(DiagnoseStats, ProcessScatterAddsTheModelsRunVariancePerRealization) {
+  // A floor of 0.3 and a pooled run sd of 0.8: one realization gives sqrt(0.09 + 0.64), the mean of
+  // four sqrt(0.09 + 0.16).
+  auto comps = scalar_components({1.0, 1.0}, {0.1, 0.1});
+  comps[1].realizations = 4;
+  const auto f = with_process_scatter({0.3, 0.3}, {0.8, 0.8}, comps);
+  EXPECT_NEAR(f[0], std::sqrt(0.09 + 0.64), 1e-12);
+  EXPECT_NEAR(f[1], std::sqrt(0.09 + 0.16), 1e-12);
+  // So a single shot 2 run-sds from the model's mean (u small, 6 runs) is a z of ~1.85, not ~5.
+  EnsembleStats st;
+  st.mean = {1.0 + 1.6, 1.0};
+  st.sd = {0.8, 0.8};
+  st.n = {6, 6};
+  const auto g = gaps(comps, st, with_process_scatter({0.0, 0.0}, {0.8, 0.8}, comps));
+  EXPECT_NEAR(g[0].z, 1.6 / std::sqrt(0.01 + 0.64 / 6 + 0.64), 1e-12);
+}
+
 TEST(DiagnoseObservations, LoadsProfilesSeriesAndRejectsBadInput) {
   const auto good = write_temp("sandshot_obs_good.yaml", R"(format: sandshot-observations/1
 observables:
   t2: {value: 0.21, unit: s, uncertainty: 0.01, region: corner1}
   front_t2: {x: [0.01, 0.03], value: [0.10, 0.12], unit: m, uncertainty: [0.01, 0.02]}
-  fill_cavity1: {t: [0.1, 0.2], value: [0.1, 0.5], unit: "1", uncertainty: 0.05}
+  fill_cavity1: {t: [0.1, 0.2], value: [0.1, 0.5], unit: "1", uncertainty: 0.05, realizations: 3}
 )");
   const auto obs = load_observations(good);
   ASSERT_EQ(obs.items.size(), 3u);
@@ -233,6 +259,9 @@ observables:
   EXPECT_EQ(obs.items[2].kind, Kind::series);
   EXPECT_DOUBLE_EQ(obs.items[2].uncertainties[1], 0.05);
   EXPECT_EQ(obs.items[0].region, "corner1");
+  EXPECT_EQ(obs.items[0].realizations, 1);
+  EXPECT_EQ(obs.items[2].realizations, 3);
+  EXPECT_EQ(components(obs).back().realizations, 3);
   const auto expect_error = [](const std::string& text, const std::string& needle) {
     const auto p = write_temp("sandshot_obs_bad.yaml", text);
     try {
@@ -245,6 +274,8 @@ observables:
   expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 0}\n", "observables.t2.uncertainty");
   expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 1, unc: 2}\n", "observables.t2.unc");
   expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s}\n", "uncertainty");
+  expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 1, realizations: 2.5}\n", "observables.t2.realizations");
+  expect_error("format: sandshot-observations/1\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 1, realizations: 0}\n", "observables.t2.realizations");
   expect_error("format: other/2\nobservables:\n  t2: {value: 1, unit: s, uncertainty: 1}\n", "format");
   expect_error("format: sandshot-observations/1\nobservables:\n  p: {x: [1, 2], value: [1], unit: m, uncertainty: 1}\n", "observables.p.value");
 }

@@ -33,6 +33,12 @@ std::vector<Gap> gaps(const std::vector<Component>& comps, const EnsembleStats& 
 // the extra sigma of its mean: sqrt((pooled^2 - sd^2) / n), else 0. Every ensemble compared with another
 // gets its own floor, so that both are judged with the same noise.
 std::vector<double> noise_floor(const std::vector<double>& pooled_sd, const EnsembleStats& sim);
+// The observed value is itself one realization (or the mean of `realizations`) of a stochastic process;
+// if the model is right, that process scatters like the model's runs. Returns each floor raised by it:
+// sqrt(floor^2 + pooled_sd^2 / realizations). (The pooled sd rests on every design run, so it is far
+// better known than the scatter of the few runs or shots behind one observation.)
+std::vector<double> with_process_scatter(const std::vector<double>& floor, const std::vector<double>& pooled_sd,
+                                         const std::vector<Component>& comps);
 double chi2_of(const std::vector<Gap>& g, const std::vector<char>& mask, int* dof = nullptr);
 
 // A quadratic response surface per component over one effect parameter theta:
@@ -91,8 +97,10 @@ struct PairFit {
 PairFit fit_pair(const ResponseSurface& a, double off_a, const ResponseSurface& b, double off_b, const EnsembleStats& base,
                  const std::vector<Component>& comps, const std::vector<char>& calibration, const std::vector<double>& sd_floor);
 
-// Which components calibrate and which are held out: alternate in file order (even -> calibration),
-// unless `calibration_names` lists observation names, which then calibrate and all others are held out.
+// Which components calibrate and which are held out: scalars alternate in file order (first, third, ...
+// calibrate); a profile or series calibrates with its first half of points and holds out the rest (the
+// later times, or the far side), so that every kind of observation is on both sides. Or
+// `calibration_names` lists observation names, which then calibrate and all others are held out.
 std::vector<char> calibration_mask(const std::vector<Component>& comps, const std::vector<std::string>& calibration_names);
 
 // Shrink of a gap: 1 - rms(after) / rms(before) over the masked components (rms of z).
@@ -107,7 +115,12 @@ struct Candidate {
   // Fitted at an end of a prior: at "off" it is the base model, at the far end the data ask for more
   // than the prior allows (which the prior calls unphysical). Such a candidate is never named.
   bool at_prior_edge = false;
+  // The fitted value within 2 sigma of "off": the calibration data do not see the effect, so a held-out
+  // improvement is chance. Never named either.
+  bool consistent_with_off = false;
 };
+// |theta - off| < 2 sigma (Candidate::consistent_with_off).
+bool consistent_with_off(double theta, double sigma, double off);
 struct Verdict {
   // "no significant gap" | "explained" | "not explained by the catalogue"; without held-out observations
   // "explained, not validated" (one effect closes the gap) or "under-determined" (several do)

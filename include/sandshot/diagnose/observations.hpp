@@ -24,6 +24,9 @@ struct Observation {
   std::string region;               // where it is measured (cavity1, rib corner 2, pile...); default: the name
   std::string note;                 // source / uncertainty basis, free text
   std::vector<std::string> set;     // the condition: case overrides under which it was measured (e.g. the pressure's inlet)
+  // How many independent realizations (shots, piles, runs) `values` average. The process's own scatter
+  // is not in `uncertainties`: the diagnosis adds the model's run-to-run variance / realizations.
+  int realizations = 1;
 };
 
 struct Observations {
@@ -55,6 +58,7 @@ struct Component {
   Kind kind = Kind::scalar;
   double coordinate = 0;    // x or t (profile/series)
   double value = 0, uncertainty = 0;
+  int realizations = 1;     // of the observation (Observation::realizations)
   std::string unit, region;
   std::string window;       // time window for the gap map: "t=0.20-0.30 s" for times and series points, else "end"
 };
