@@ -61,6 +61,9 @@ def main():
     ap.add_argument("--noise", default="s=0.004,m=0.002,1=0.02")
     ap.add_argument("--observe-seeds", type=int, default=2)
     ap.add_argument("--diagnose-args", default="", help="extra arguments for diagnose (one string)")
+    ap.add_argument("--from-case", type=int, default=0,
+                    help="take the cases before this one from their diagnosis.json in --work (made by an earlier run "
+                         "with the same arguments) instead of running them again")
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
     with open(a.catalogue) as f:
@@ -91,24 +94,29 @@ def main():
     for k, (kind, e, theta, sets) in enumerate(plan):
         tag = f"case{k}_{kind}" + (f"_{e}" if e else "")
         obs = os.path.join(a.work, tag + ".yaml")
+        out = os.path.join(a.work, tag)
+        reused = k < a.from_case
+        if reused and not os.path.exists(os.path.join(out, "diagnosis.json")):
+            sys.exit(f"withheld: --from-case {a.from_case}: {out}/diagnosis.json is missing")
         cmd = mpi + [a.bin, "observe", a.case, "--out", obs, "--seeds", str(a.observe_seeds), "--noise", a.noise,
                      "--noise-seed", str(a.seed * 1000 + k), "--seed-base", str(500000 + 1000 * k)]
         if a.observables:
             cmd += ["--observables", a.observables]
         for s in sets:
             cmd += ["--set", s]
-        run(cmd, os.path.join(a.work, tag + ".observe.log"))
-        out = os.path.join(a.work, tag)
+        if not reused:
+            run(cmd, os.path.join(a.work, tag + ".observe.log"))
         cmd = mpi + [a.bin, "diagnose", "--case", a.case, "--observed", obs, "--catalogue", a.catalogue, "--out", out,
                      "--runs", runs]
         if a.effects:
             cmd += ["--effects", a.effects]
         cmd += a.diagnose_args.split()
-        run(cmd, os.path.join(a.work, tag + ".diagnose.log"))
+        if not reused:
+            run(cmd, os.path.join(a.work, tag + ".diagnose.log"))
         with open(os.path.join(out, "diagnosis.json")) as f:
             d = json.load(f)
         v = d["verdict"]
-        r = {"case": tag, "kind": kind, "effect": e, "truth": theta, "verdict": v["kind"], "named": v["effect"]}
+        r = {"case": tag, "kind": kind, "effect": e, "truth": theta, "verdict": v["kind"], "named": v["effect"], "reused": reused}
         if kind == "withheld":
             fit = next(x for x in d["effects"] if x["name"] == e)
             r.update(fitted=fit["fitted"], sigma=fit["sigma"], p_held=fit["p_held"], shrink_held=fit["shrink_held"])
