@@ -378,6 +378,7 @@ struct EffectResult {
   ResponseSurface surface;
   EffectFit fit;
   double detection = 0;  // detection limit (NaN: not detectable within the prior)
+  bool near_off = false;  // fitted within 2 sigma of off (never named, decide rule (d))
   bool verified = false;
   std::vector<Gap> verified_after;
   double verified_chi2_cal = kNaN, verified_chi2_held = kNaN;
@@ -521,7 +522,9 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
       for (std::size_t p = 0; p < t.size(); ++p, at += static_cast<std::size_t>(o.repeats)) pool(at, static_cast<std::size_t>(o.repeats));
     for (std::size_t i = 0; i < comps.size(); ++i) pooled[i] = dof[i] > 0 ? std::sqrt(ss[i] / dof[i]) : 0.0;
   }
-  const std::vector<double> floor = with_process_scatter(noise_floor(pooled, base), pooled, comps);
+  // Every ensemble's floor: its own pooled-noise floor plus the observed realizations' scatter.
+  const auto floor_for = [&](const EnsembleStats& st) { return with_process_scatter(noise_floor(pooled, st), pooled, comps); };
+  const std::vector<double> floor = floor_for(base);
   const std::vector<Gap> before = gaps(comps, base, floor);
   int dof_before = 0, dof_held_before = 0;
   const double chi2_before = chi2_of(before, {}, &dof_before);
@@ -548,6 +551,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     r.spec = effects[e];
     r.surface = fit_response_surface(pts, effects[e]->lo, effects[e]->hi, comps.size());
     r.fit = fit_effect(r.surface, comps, cal, floor);
+    r.near_off = consistent_with_off(r.fit.theta, r.fit.sigma, effects[e]->off);
     r.detection = detection_limit(r.surface, effects[e]->off, before, o.alpha);
     say(comm, effects[e]->name + ": " + effects[e]->parameter + " = " + num(r.fit.theta) + " +- " + num(r.fit.sigma) +
                   " " + effects[e]->unit + " (detection limit " + num(r.detection) + "); held-out chi2 " + num(chi2_held_before) + " -> " + num(r.fit.chi2_held) + " (surrogate)");
@@ -560,12 +564,9 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return er[a].fit.chi2_held < er[b].fit.chi2_held; });
   // A fit at an end of its prior or within 2 sigma of off is never named (decide, rules (c), (d)), so it
   // is not re-run either: the re-runs go to the best fits that could be named.
-  const auto nameable = [&](const EffectResult& r) {
-    return !r.fit.at_prior_edge && !consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off);
-  };
   std::vector<std::size_t> verifiable;
   for (std::size_t i : order)
-    if (nameable(er[i])) verifiable.push_back(i);
+    if (!er[i].fit.at_prior_edge && !er[i].near_off) verifiable.push_back(i);
   const std::size_t n_verify = std::min<std::size_t>(static_cast<std::size_t>(std::max(0, o.verify)), verifiable.size());
   const bool gap_significant = chi2_survival(chi2_before, dof_before) < o.alpha;
   std::vector<RunRequest> vreq;
@@ -602,7 +603,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     std::vector<std::vector<double>> runs;
     for (int k = 0; k < count; ++k) runs.push_back(logical(vres, vat++));
     const auto st = ensemble_stats(runs);
-    return gaps(comps, st, with_process_scatter(noise_floor(pooled, st), pooled, comps));
+    return gaps(comps, st, floor_for(st));
   };
   std::vector<Candidate> candidates;
   for (std::size_t v = 0; v < n_verify && gap_significant; ++v) {
@@ -630,7 +631,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     c.dof_cal = r.verified ? r.verified_dof_cal : r.fit.dof_cal;
     c.dof_held = r.verified ? r.verified_dof_held : r.fit.dof_held;
     c.at_prior_edge = r.fit.at_prior_edge;
-    c.consistent_with_off = consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off);
+    c.consistent_with_off = r.near_off;
     // A candidate that was not re-run cannot be named: its surrogate numbers only rank it.
     if (!r.verified && gap_significant) {
       c.chi2_held = std::max(c.chi2_held, chi2_held_before);
@@ -694,7 +695,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
       for (std::size_t p = 0; p < thetas[e].size(); ++p) j << (p ? ", " : "") << num(thetas[e][p]);
       j << "], \"fitted\": " << num(r.fit.theta) << ", \"sigma\": " << num(r.fit.sigma) << ", \"at_prior_edge\": "
         << (r.fit.at_prior_edge ? "true" : "false") << ", \"consistent_with_off\": "
-        << (consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off) ? "true" : "false") << ", \"detection_limit\": " << num(r.detection) << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
+        << (r.near_off ? "true" : "false") << ", \"detection_limit\": " << num(r.detection) << ", \"surrogate\": {\"chi2_cal\": " << num(r.fit.chi2_cal)
         << ", \"chi2_held\": " << num(r.fit.chi2_held) << "}, \"verified\": " << (r.verified ? "true" : "false");
       const double ch = r.verified ? r.verified_chi2_held : r.fit.chi2_held;
       const int dh = r.verified ? r.verified_dof_held : r.fit.dof_held;
@@ -737,7 +738,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     for (const auto& r : er) {
       const auto& after = r.verified ? r.verified_after : r.fit.after;
       md << "| " << r.spec->name << " | " << r.spec->parameter << " (" << r.spec->unit << ") | " << num(r.fit.theta)
-         << (r.fit.at_prior_edge ? " (prior edge)" : consistent_with_off(r.fit.theta, r.fit.sigma, r.spec->off) ? " (within 2 sigma of off)" : "") << " | " << num(r.fit.sigma) << " | "
+         << (r.fit.at_prior_edge ? " (prior edge)" : r.near_off ? " (within 2 sigma of off)" : "") << " | " << num(r.fit.sigma) << " | "
          << (std::isfinite(r.detection) ? num(r.detection) : std::string("beyond the prior")) << " | " << num(chi2_held_before)
          << " -> " << num(r.verified ? r.verified_chi2_held : r.fit.chi2_held) << " | "
          << num(1 - rms_z(after, held) / rms_z(before, held)) << " | " << num(1 - rms_z(after, {}) / rms_z(before, {}))
