@@ -3,12 +3,12 @@
 # the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 1 of the paper's chamber: W = 0.48 m, H = 0.5 m, slot 0.04 m at x = 0.22..0.26; ribs 0.06 m deep, 0.02 m thick, bottoms at 0.1, 0.2, 0.3 m.
-# Inlet (2.5bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.65 s, phi_in = 0.6000, phi_bed = 0.6, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 9.092 m/s.
+# Inlet (2.5bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.65 s, phi_in = 0.5400, phi_bed = 0.54, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 9.092 m/s.
 # FAST: E sized for a 5 % sphere-sphere overlap at v_max = 13.2 m/s (inlet + free fall over H + 1 m/s noise);
 # W_pp = 0.3 (R / 1 mm)^2 = 1.875 J/m^2 (Table 3's 3-D W at the paper's R, Bond-number scaling); density 2100 (Table 2, 3-D).
 # 3-D slice: depth D = 0.025 m = 5 diameters, periodic in z, a central slice of the 0.60 m deep
 # chamber; the paper's slot (0.54 m deep, centred) spans all of it. Walls: rectangles spanning z = -2R..D + 2R.
-# Filled chamber: phi_bed A D / (4/3 pi R^3) = 5.418e+04 spheres.
+# Filled chamber: phi_bed A D / (4/3 pi R^3) = 4.876e+04 spheres.
 dimension: 3
 domain: {lo: [-0.01, -0.01, 0], hi: [0.49, 0.54, 0.025], periodic: [false, false, true]}
 time: {end: 0.8, dt: auto, max_impact_speed: 13.2, collision_steps: 20}
@@ -49,7 +49,7 @@ sources:
     depth: [0, 0.025]
     direction: [0, -1, 0]
     speed: {times: [0, 0.13198, 0.26066, 0.38934], values: [9.0923, 9.0923, 9.0923, 9.0923]}
-    packing_fraction: 0.6000
+    packing_fraction: 0.5400
     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}
     end: 0.8
     seed: 7
@@ -66,7 +66,7 @@ probes:
     chamber: {lo: [0, 0], hi: [0.48, 0.5]}
   filling:
     sample_every: 0.005
-    packing_reference: 0.6
+    packing_reference: 0.54
     robust_fraction: 0.10
     events:
       t1: {region: cavity1}

@@ -3,23 +3,23 @@
 # the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 1 of the paper's chamber: W = 0.48 m, H = 0.5 m, slot 0.04 m at x = 0.22..0.26; ribs 0.06 m deep, 0.02 m thick, bottoms at 0.1, 0.2, 0.3 m.
-# Inlet (2.5bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.65 s, phi_in = 0.6000, phi_bed = 0.6, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 9.092 m/s.
+# Inlet (2.5bar): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.65 s, phi_in = 0.5400, phi_bed = 0.54, areas A1..A4 = 0.048, 0.0468, 0.0468, 0.0948 m^2 -> v = 9.092 m/s.
 # HEADLINE jobscript case: Tables 2-3 (R = 1 mm, E = 17 GPa, W_pp = 0.3, density 2100). Depth: N > 1e+06 needs
-# D > N (4/3 pi R^3) / (phi_bed A) = 29.53 mm (A = 0.2364 m^2, phi_bed = 0.6); D = 32 mm (5 % margin,
-# whole mm) holds 1.084e+06 spheres when full.
+# D > N (4/3 pi R^3) / (phi_bed A) = 32.81 mm (A = 0.2364 m^2, phi_bed = 0.54); D = 35 mm (5 % margin,
+# whole mm) holds 1.067e+06 spheres when full.
 # COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling
 # to t8, then full), r = particle-steps / s / core (6.2e+06 measured on the million segment, cases/README.md; the
-# dilute jet is cheaper, load imbalance dearer). Here: N_full = 1.084e+06, t_end = 0.8 s, dt ~ 1.47e-07 s
-# (`sandshot check` prints the engine's), 5.43e+06 steps, N_avg = 6.43e+05 -> ~157 core-hours
+# dilute jet is cheaper, load imbalance dearer). Here: N_full = 1.067e+06, t_end = 0.8 s, dt ~ 1.47e-07 s
+# (`sandshot check` prints the engine's), 5.43e+06 steps, N_avg = 6.33e+05 -> ~154 core-hours
 # (~2 h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).
 # Checkpoints every 30 wall-clock minutes (keep 3); run it as a restart chain, e.g.
 # jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_2.5bar.yaml --jobs 4 --nodes 1
 # --ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest.
-# 3-D slice: depth D = 0.032 m = 16 diameters, periodic in z, a central slice of the 0.60 m deep
+# 3-D slice: depth D = 0.035 m = 17.5 diameters, periodic in z, a central slice of the 0.60 m deep
 # chamber; the paper's slot (0.54 m deep, centred) spans all of it. Walls: rectangles spanning z = -2R..D + 2R.
-# Filled chamber: phi_bed A D / (4/3 pi R^3) = 1.084e+06 spheres.
+# Filled chamber: phi_bed A D / (4/3 pi R^3) = 1.067e+06 spheres.
 dimension: 3
-domain: {lo: [-0.01, -0.01, 0], hi: [0.49, 0.54, 0.032], periodic: [false, false, true]}
+domain: {lo: [-0.01, -0.01, 0], hi: [0.49, 0.54, 0.035], periodic: [false, false, true]}
 time: {end: 0.8, dt: auto, max_impact_speed: 13.2, collision_steps: 20}
 gravity: [0, -9.82, 0]
 seed: 7
@@ -31,23 +31,23 @@ interactions:
   - {materials: [sand, sand], restitution: 0.01, friction: 0.5, rolling_friction: 0.3, cohesion_energy: 0.3}
   - {materials: [sand, steel], restitution: 0.01, friction: 0.35}
 walls:
-  - {type: polygon, name: chamber_left, material: steel, vertices: [[0, 0, -0.002], [0, 0.5, -0.002], [0, 0.5, 0.034], [0, 0, 0.034]]}
-  - {type: polygon, name: chamber_right, material: steel, vertices: [[0.48, 0, -0.002], [0.48, 0.5, -0.002], [0.48, 0.5, 0.034], [0.48, 0, 0.034]]}
-  - {type: polygon, name: chamber_floor, material: steel, vertices: [[0, 0, -0.002], [0.48, 0, -0.002], [0.48, 0, 0.034], [0, 0, 0.034]]}
-  - {type: polygon, name: roof_left, material: steel, vertices: [[0, 0.5, -0.002], [0.22, 0.5, -0.002], [0.22, 0.5, 0.034], [0, 0.5, 0.034]]}
-  - {type: polygon, name: roof_right, material: steel, vertices: [[0.26, 0.5, -0.002], [0.48, 0.5, -0.002], [0.48, 0.5, 0.034], [0.26, 0.5, 0.034]]}
-  - {type: polygon, name: slot_left, material: steel, vertices: [[0.22, 0.5, -0.002], [0.22, 0.53, -0.002], [0.22, 0.53, 0.034], [0.22, 0.5, 0.034]]}
-  - {type: polygon, name: slot_right, material: steel, vertices: [[0.26, 0.5, -0.002], [0.26, 0.53, -0.002], [0.26, 0.53, 0.034], [0.26, 0.5, 0.034]]}
-  - {type: polygon, name: slot_cap, material: steel, vertices: [[0.22, 0.53, -0.002], [0.26, 0.53, -0.002], [0.26, 0.53, 0.034], [0.22, 0.53, 0.034]]}
-  - {type: polygon, name: rib1_bottom, material: steel, vertices: [[0.42, 0.1, -0.002], [0.48, 0.1, -0.002], [0.48, 0.1, 0.034], [0.42, 0.1, 0.034]]}
-  - {type: polygon, name: rib1_tip, material: steel, vertices: [[0.42, 0.1, -0.002], [0.42, 0.12, -0.002], [0.42, 0.12, 0.034], [0.42, 0.1, 0.034]]}
-  - {type: polygon, name: rib1_top, material: steel, vertices: [[0.42, 0.12, -0.002], [0.48, 0.12, -0.002], [0.48, 0.12, 0.034], [0.42, 0.12, 0.034]]}
-  - {type: polygon, name: rib2_bottom, material: steel, vertices: [[0.42, 0.2, -0.002], [0.48, 0.2, -0.002], [0.48, 0.2, 0.034], [0.42, 0.2, 0.034]]}
-  - {type: polygon, name: rib2_tip, material: steel, vertices: [[0.42, 0.2, -0.002], [0.42, 0.22, -0.002], [0.42, 0.22, 0.034], [0.42, 0.2, 0.034]]}
-  - {type: polygon, name: rib2_top, material: steel, vertices: [[0.42, 0.22, -0.002], [0.48, 0.22, -0.002], [0.48, 0.22, 0.034], [0.42, 0.22, 0.034]]}
-  - {type: polygon, name: rib3_bottom, material: steel, vertices: [[0.42, 0.3, -0.002], [0.48, 0.3, -0.002], [0.48, 0.3, 0.034], [0.42, 0.3, 0.034]]}
-  - {type: polygon, name: rib3_tip, material: steel, vertices: [[0.42, 0.3, -0.002], [0.42, 0.32, -0.002], [0.42, 0.32, 0.034], [0.42, 0.3, 0.034]]}
-  - {type: polygon, name: rib3_top, material: steel, vertices: [[0.42, 0.32, -0.002], [0.48, 0.32, -0.002], [0.48, 0.32, 0.034], [0.42, 0.32, 0.034]]}
+  - {type: polygon, name: chamber_left, material: steel, vertices: [[0, 0, -0.002], [0, 0.5, -0.002], [0, 0.5, 0.037], [0, 0, 0.037]]}
+  - {type: polygon, name: chamber_right, material: steel, vertices: [[0.48, 0, -0.002], [0.48, 0.5, -0.002], [0.48, 0.5, 0.037], [0.48, 0, 0.037]]}
+  - {type: polygon, name: chamber_floor, material: steel, vertices: [[0, 0, -0.002], [0.48, 0, -0.002], [0.48, 0, 0.037], [0, 0, 0.037]]}
+  - {type: polygon, name: roof_left, material: steel, vertices: [[0, 0.5, -0.002], [0.22, 0.5, -0.002], [0.22, 0.5, 0.037], [0, 0.5, 0.037]]}
+  - {type: polygon, name: roof_right, material: steel, vertices: [[0.26, 0.5, -0.002], [0.48, 0.5, -0.002], [0.48, 0.5, 0.037], [0.26, 0.5, 0.037]]}
+  - {type: polygon, name: slot_left, material: steel, vertices: [[0.22, 0.5, -0.002], [0.22, 0.53, -0.002], [0.22, 0.53, 0.037], [0.22, 0.5, 0.037]]}
+  - {type: polygon, name: slot_right, material: steel, vertices: [[0.26, 0.5, -0.002], [0.26, 0.53, -0.002], [0.26, 0.53, 0.037], [0.26, 0.5, 0.037]]}
+  - {type: polygon, name: slot_cap, material: steel, vertices: [[0.22, 0.53, -0.002], [0.26, 0.53, -0.002], [0.26, 0.53, 0.037], [0.22, 0.53, 0.037]]}
+  - {type: polygon, name: rib1_bottom, material: steel, vertices: [[0.42, 0.1, -0.002], [0.48, 0.1, -0.002], [0.48, 0.1, 0.037], [0.42, 0.1, 0.037]]}
+  - {type: polygon, name: rib1_tip, material: steel, vertices: [[0.42, 0.1, -0.002], [0.42, 0.12, -0.002], [0.42, 0.12, 0.037], [0.42, 0.1, 0.037]]}
+  - {type: polygon, name: rib1_top, material: steel, vertices: [[0.42, 0.12, -0.002], [0.48, 0.12, -0.002], [0.48, 0.12, 0.037], [0.42, 0.12, 0.037]]}
+  - {type: polygon, name: rib2_bottom, material: steel, vertices: [[0.42, 0.2, -0.002], [0.48, 0.2, -0.002], [0.48, 0.2, 0.037], [0.42, 0.2, 0.037]]}
+  - {type: polygon, name: rib2_tip, material: steel, vertices: [[0.42, 0.2, -0.002], [0.42, 0.22, -0.002], [0.42, 0.22, 0.037], [0.42, 0.2, 0.037]]}
+  - {type: polygon, name: rib2_top, material: steel, vertices: [[0.42, 0.22, -0.002], [0.48, 0.22, -0.002], [0.48, 0.22, 0.037], [0.42, 0.22, 0.037]]}
+  - {type: polygon, name: rib3_bottom, material: steel, vertices: [[0.42, 0.3, -0.002], [0.48, 0.3, -0.002], [0.48, 0.3, 0.037], [0.42, 0.3, 0.037]]}
+  - {type: polygon, name: rib3_tip, material: steel, vertices: [[0.42, 0.3, -0.002], [0.42, 0.32, -0.002], [0.42, 0.32, 0.037], [0.42, 0.3, 0.037]]}
+  - {type: polygon, name: rib3_top, material: steel, vertices: [[0.42, 0.32, -0.002], [0.48, 0.32, -0.002], [0.48, 0.32, 0.037], [0.42, 0.32, 0.037]]}
 sources:
   - type: slot
     name: shot
@@ -55,10 +55,10 @@ sources:
     radius: 0.001
     from: [0.22, 0.4989]
     to: [0.26, 0.4989]
-    depth: [0, 0.032]
+    depth: [0, 0.035]
     direction: [0, -1, 0]
     speed: {times: [0, 0.13198, 0.26066, 0.38934], values: [9.0923, 9.0923, 9.0923, 9.0923]}
-    packing_fraction: 0.6000
+    packing_fraction: 0.5400
     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}
     end: 0.8
     seed: 7
@@ -75,7 +75,7 @@ probes:
     chamber: {lo: [0, 0], hi: [0.48, 0.5]}
   filling:
     sample_every: 0.005
-    packing_reference: 0.6
+    packing_reference: 0.54
     robust_fraction: 0.10
     events:
       t1: {region: cavity1}

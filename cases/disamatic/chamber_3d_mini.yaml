@@ -3,12 +3,12 @@
 # the paper (seed, Section 5.2) gives 0.48 x 0.50 m, a 0.04 m slot centred at the top and three ribs on
 # the right-hand wall forming four cavities, but no rib, cavity or vent dimensions (cases/README.md).
 # Scale 0.25 of the paper's chamber: W = 0.12 m, H = 0.125 m, slot 0.024 m at x = 0.048..0.072; ribs 0.015 m deep, 0.005 m thick, bottoms at 0.025, 0.05, 0.075 m.
-# Inlet (3.0 m/s inlet): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.2052 s, phi_in = 0.6000, phi_bed = 0.6, areas A1..A4 = 0.003, 0.002925, 0.002925, 0.005925 m^2 -> v = 3 m/s.
+# Inlet (3.0 m/s inlet): mass balance phi_in v W_s t8 = phi_bed A with t8 = 0.2052 s, phi_in = 0.5400, phi_bed = 0.54, areas A1..A4 = 0.003, 0.002925, 0.002925, 0.005925 m^2 -> v = 3 m/s.
 # A study variant, not a paper preset: quarter scale, R = 2 mm, inlet 3.0 m/s (t8 by mass balance 0.205 s),
 # E = 5.88e+08 Pa for a 5 % sphere overlap at 5.57 m/s, W_pp = 0.3 (R / 1 mm)^2 = 1.2 J/m^2 (Bond-number scaling).
 # 3-D slice: depth D = 0.02 m = 5 diameters, periodic in z, a central slice of the 0.60 m deep
 # chamber; the paper's slot (0.54 m deep, centred) spans all of it. Walls: rectangles spanning z = -2R..D + 2R.
-# Filled chamber: phi_bed A D / (4/3 pi R^3) = 5291 spheres.
+# Filled chamber: phi_bed A D / (4/3 pi R^3) = 4762 spheres.
 dimension: 3
 domain: {lo: [-0.0025, -0.0025, 0], hi: [0.1225, 0.1435, 0.02], periodic: [false, false, true]}
 time: {end: 0.3252, dt: auto, max_impact_speed: 5.57, collision_steps: 20}
@@ -49,7 +49,7 @@ sources:
     depth: [0, 0.02]
     direction: [0, -1, 0]
     speed: {times: [0, 0.041667, 0.082292, 0.12292], values: [3, 3, 3, 3]}
-    packing_fraction: 0.6000
+    packing_fraction: 0.5400
     noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}
     end: 0.3252
     seed: 3
@@ -66,7 +66,7 @@ probes:
     chamber: {lo: [0, 0], hi: [0.12, 0.125]}
   filling:
     sample_every: 0.005
-    packing_reference: 0.6
+    packing_reference: 0.54
     robust_fraction: 0.10
     events:
       t1: {region: cavity1}

@@ -24,7 +24,8 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
-from make_chamber import PHI_BED, PHI_BED_3D, RATE_PER_CORE, T8, areas, core_hours, geometry, mean_particles_of_shot  # noqa: E402
+from make_chamber import (PHI_BED, PHI_BED_3D, RATE_PER_CORE, T8, areas, core_hours, geometry,  # noqa: E402
+                          mean_particles_of_shot, million_depth)
 
 # Measured rates (particle-steps / s / core), 2026-12-13, this VM:
 RATE_2D_PILE = 3.8e6     # sand_pile_2d_fast W 0.5 mu_r 0.3: 3394 discs x 1,512,000 steps / 1343 s (study pile2d)
@@ -64,7 +65,7 @@ def main():
         add(f"cases/sand_pile/{case}.yaml", "3 (mu_r 0.2-0.4)", n, a.rate_3d_pile, "fill")
     for p, t8 in T8.items():
         for kind, R, dim, D in (("2d_fast", 0.0025, 2, None), ("2d", 0.001, 2, None), ("3d_fast", 0.0025, 3, 0.025),
-                                ("3d_million", 0.001, 3, 0.032)):
+                                ("3d_million", 0.001, 3, million_depth(0.001)[0])):
             A = sum(areas(geometry(1.0, None, R)))
             n_full = PHI_BED * A / (math.pi * R ** 2) if dim == 2 else PHI_BED_3D * A * D / (4 / 3 * math.pi * R ** 3)
             end = t8 + 0.15

@@ -13,7 +13,7 @@ chamber_3d_fast_*.yaml (R = 2.5 mm, D = DEPTH_FAST_3D), chamber_3d_mini.yaml (th
 DEPTH_MINI_3D) and chamber_3d_million_*.yaml (the paper's material in a slice holding > 1e6 spheres, with a
 cost estimate in its header). Walls are rectangles (polygons) spanning the depth and 2R beyond it; the slice
 is a central one, so the paper's slot (0.54 of the 0.60 m depth, centred) spans all of it (`depth: [0, D]`).
-3-D uses density 2100, W_pp = 0.3 (R / 1 mm)^2 (Table 3), a stream and a settled bed at 0.60 (as in 2-D, the stream at the bed's packing).
+3-D uses density 2100, W_pp = 0.3 (R / 1 mm)^2 (Table 3), a stream and a settled bed at 0.54 (measured; as in 2-D, the stream at the bed's packing).
 
 Inlet knots (Section 5.3): v_i = A_i / (dt_i W_s) from the filled areas A_1..A_4 and the intervals
 (t2, t4 - t2, t6 - t4, t8 - t6). The text gives only t8, so we use mass balance over the whole shot,
@@ -36,7 +36,8 @@ PHI_BED = 0.70                          # MEASURED: solid fraction of the deposi
 # take the stream at the bed's packing, so v = A / (W_s t8) is the paper's own formula; a hexagonal
 # stream also cannot be injected with the paper's noise (the slot source then delivers ~78 %).
 PHI_IN = PHI_BED
-PHI_BED_3D = 0.60                       # CHOICE: solid fraction of the deposited 3-D bed (random sphere packing ~0.6; not yet measured)
+PHI_BED_3D = 0.54                       # MEASURED: solid fraction of the deposited cohesive 3-D bed (the fast 2.0 bar
+                                        # slice's settled bottom 0.532-0.543, the mini's 0.524-0.532; cases/README.md)
 PHI_IN_3D = PHI_BED_3D                  # 3-D stream at the bed's packing, as in 2-D (the DEVIATION above)
 G = 9.82
 T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}  # Section 5.1, measured

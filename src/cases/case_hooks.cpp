@@ -75,6 +75,10 @@ std::string StandardCaseHooks::observables_json(const engine::Simulation& sim) {
     s << json_scalar("inlet_deficit_" + name, static_cast<double>(src->deficit()), "1");
     sep();
     s << json_scalar("inlet_short_rows_" + name, static_cast<double>(src->short_rows()), "1");
+    if (src->held_layers() > 0) {
+      sep();
+      s << json_scalar("inlet_early_releases_" + name, static_cast<double>(src->early_releases()), "1");
+    }
   }
   if (!sources_.empty() || !slots_.empty()) {
     sep();

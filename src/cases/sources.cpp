@@ -248,7 +248,7 @@ SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_confi
   mean_measure_ = dimension_ == 2 ? M_PI * radius_moment(c_.radius_distribution, c_.radius, 2)
                                   : 4.0 / 3.0 * M_PI * radius_moment(c_.radius_distribution, c_.radius, 3);
   r_lattice_ = c_.max_radius();
-  h_ = dimension_ == 2 ? kSqrt3 * r_lattice_ : std::sqrt(8.0 / 3.0) * r_lattice_;
+  h_ = kSqrt3 * r_lattice_;  // 3-D: size_layers
   // A lattice of the largest radius holds E[r^2] / max^2 of the stream's area (57 % of the count
   // delivered for a lognormal sigma 0.3, max 2 x median, on chamber_2d_mini), and skipping blocked points
   // of a row packed with drawn radii favours small ones (E[r^2] delivered 0.82 median^2 against the
@@ -267,8 +267,45 @@ SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_confi
   } else {
     a1_ = (es_ - es_.dot(d) * d).normalized();
     a2_ = d.cross(a1_);
+    size_layers(case_config);
   }
   rng_.state = c_.seed * 0x2545F4914F6CDD1Dull + 0x632BE59BD9B4E019ull;
+}
+
+void SlotSource::size_layers(const io::CaseConfig& case_config) {
+  // Square layers (spacing 2R across, a_z along z) stacked on each other's hollows: the FCC (100)
+  // stacking when a_z = 2R, closest at a layer spacing sqrt(4R^2 - R^2 - a_z^2/4). Where the slot spans
+  // a periodic depth the layers wrap (a_z = depth / floor(depth / 2R)), so no site is lost at the seam;
+  // the FCC close-packed layers kept R from both ends held only phi 0.549 in a 24 x 20 mm slot at R = 2 mm.
+  const double R = r_lattice_, depth = c_.depth[1] - c_.depth[0];
+  const auto& dom = case_config.domain;
+  const std::string key = "source '" + c_.name + "'";
+  wrap_z_ = dom.periodic[2] && std::abs(depth - (dom.hi.z() - dom.lo.z())) < 1e-9 * depth;
+  if (depth < 2 * R * (1 - 1e-12) || width_ < 2 * R * (1 - 1e-12))
+    throw io::ConfigError(key + ": the slot (" + std::to_string(width_) + " x " + std::to_string(depth) +
+                          " m) is narrower than a diameter of its largest radius");
+  a_z_ = wrap_z_ ? depth / std::floor(depth / (2 * R) * (1 + 1e-12)) : 2 * R;
+  const double per_layer = 0.5 * static_cast<double>(row_points(0).size() + row_points(1).size());
+  const double h_min = std::max(R, std::sqrt(std::max(0.0, 3 * R * R - 0.25 * a_z_ * a_z_)));
+  capacity_ = per_layer * mean_measure_ / (area_ * h_min);
+  if (c_.packing_fraction > capacity_ * (1 + 1e-9))
+    throw io::ConfigError(key + ": packing_fraction " + std::to_string(c_.packing_fraction) +
+                          " exceeds what the slot's lattice of radius " + std::to_string(R) + " m carries (" +
+                          std::to_string(capacity_) + "); lower it and raise the speed to keep the flux");
+  h_ = std::max(h_min, per_layer * mean_measure_ / (c_.packing_fraction * area_));
+  hold_layers_ = 2;  // the free grains stay two layers ahead of the newest one
+  // A held grain is released early when a contact force pushes it harder than 1.5 x the Hertz peak of
+  // a released grain hitting it (immovable) at the noise's largest speed, and never below the force of
+  // a 2 % R overlap: the noisy stream's collisions with the hold stay below that, while a stopped
+  // stream ahead, which the hold would ram ever deeper, crosses it within a few steps.
+  const auto& m = case_config.materials.at(static_cast<std::size_t>(material_)).material;
+  const double e_star = m.youngs_modulus / (2 * (1 - m.poisson_ratio * m.poisson_ratio)), r_star = 0.5 * R;
+  const double along = c_.along_truncate > 0 ? c_.along_truncate : 3 * c_.along_sd;
+  const double v_noise = std::sqrt(along * along + 2 * c_.across_max * c_.across_max);
+  const double mass = 4.0 / 3.0 * M_PI * R * R * R * m.density;
+  const double peak_overlap = std::pow(15 * mass * v_noise * v_noise / (16 * e_star * std::sqrt(r_star)), 0.4);
+  const auto hertz = [&](double overlap) { return 4.0 / 3.0 * e_star * std::sqrt(r_star) * std::pow(overlap, 1.5); };
+  release_force_ = std::max(1.5 * hertz(peak_overlap), hertz(0.02 * R));
 }
 
 double SlotSource::rate_at(double t) const {
@@ -281,8 +318,8 @@ double SlotSource::expected(double t) const {
 }
 
 std::vector<Vec3> SlotSource::row_points(long k) const {
-  // Slot coordinates (s across from `from`, z) of a triangular lattice of spacing 2R: 2-D rows
-  // alternate between s = R, 3R, ... and 2R, 4R, ...; 3-D layers stack A, B, C (FCC).
+  // Slot coordinates (s across from `from`, z): 2-D rows of a triangular lattice of spacing 2R
+  // alternate between s = R, 3R, ... and 2R, 4R, ...; 3-D layers are square (size_layers).
   const double R = r_lattice_, tol = 1e-9 * R;
   std::vector<Vec3> out;
   const Vec3 origin = c_.from + R * c_.direction;
@@ -291,18 +328,14 @@ std::vector<Vec3> SlotSource::row_points(long k) const {
       out.push_back(origin + s * es_);
     return out;
   }
+  // 3-D: layer k % 2 == 0 at s = R, 3R, ... and z on rows a_z apart; the next on their hollows.
   const double z0 = c_.depth[0], depth = c_.depth[1] - c_.depth[0];
-  const double m = static_cast<double>(k % 3);
-  const double shift_s = m * R, shift_z = m * R / kSqrt3;
-  const long jmax = static_cast<long>(depth / (kSqrt3 * R)) + 2;
-  const long imax = static_cast<long>(width_ / (2 * R)) + 2;
-  for (long j = -2; j <= jmax; ++j) {
-    const double z = R + shift_z + kSqrt3 * R * static_cast<double>(j);
-    if (z < R - tol || z > depth - R + tol) continue;
-    for (long i = -jmax - 3; i <= imax; ++i) {
-      const double s = R + shift_s + 2 * R * static_cast<double>(i) + R * static_cast<double>(j);
-      if (s < R - tol || s > width_ - R + tol) continue;
-      out.push_back(origin + s * es_ + Vec3(0, 0, z0 + z));
+  const double b = static_cast<double>(k % 2);
+  for (double s = R * (1 + b); s <= width_ - R + tol; s += 2 * R) {
+    if (wrap_z_) {
+      for (double z = 0.5 * (1 - b) * a_z_; z < depth - tol; z += a_z_) out.push_back(origin + s * es_ + Vec3(0, 0, z0 + z));
+    } else {
+      for (double z = R * (1 + b); z <= depth - R + tol; z += 2 * R) out.push_back(origin + s * es_ + Vec3(0, 0, z0 + z));
     }
   }
   return out;
@@ -331,6 +364,46 @@ void SlotSource::save(engine::Simulation& sim) const {
                                             u_row_,
                                             retry_ ? 1.0 : 0.0,
                                             pending_r_};
+  if (hold_layers_ > 0) save_held(sim);
+}
+
+void SlotSource::save_held(engine::Simulation& sim) const {
+  // [early releases, layers, then per layer: index, first id, count, count x (profile, noise xyz, released)]
+  std::vector<double> v{static_cast<double>(early_releases_), static_cast<double>(held_.size())};
+  for (const auto& h : held_) {
+    v.insert(v.end(), {static_cast<double>(h.layer), static_cast<double>(h.first), static_cast<double>(h.released.size())});
+    for (std::size_t k = 0; k < h.released.size(); ++k)
+      v.insert(v.end(), {h.profile[k], h.noise[k].x(), h.noise[k].y(), h.noise[k].z(), h.released[k] ? 1.0 : 0.0});
+  }
+  sim.extra_state()["source." + c_.name + ".held"] = std::move(v);
+}
+
+void SlotSource::restore_held(engine::Simulation& sim) {
+  const auto& extra = sim.extra_state();
+  const auto it = extra.find("source." + c_.name + ".held");
+  held_.clear();
+  if (it == extra.end()) return;  // a checkpoint from before the hold: nothing held
+  const auto& v = it->second;
+  const auto bad = [&] { return std::runtime_error("source '" + c_.name + "': malformed held-layer state"); };
+  if (v.size() < 2) throw bad();
+  early_releases_ = static_cast<long>(v[0]);
+  std::size_t at = 2;
+  for (std::size_t l = 0; l < static_cast<std::size_t>(v[1]); ++l) {
+    if (at + 3 > v.size()) throw bad();
+    HeldLayer h;
+    h.layer = static_cast<long>(v[at]);
+    h.first = static_cast<GlobalId>(v[at + 1]);
+    const auto n = static_cast<std::size_t>(v[at + 2]);
+    at += 3;
+    if (at + 5 * n > v.size()) throw bad();
+    for (std::size_t k = 0; k < n; ++k, at += 5) {
+      h.profile.push_back(v[at]);
+      h.noise.emplace_back(v[at + 1], v[at + 2], v[at + 3]);
+      h.released.push_back(v[at + 4] != 0.0 ? 1 : 0);
+    }
+    held_.push_back(std::move(h));
+  }
+  if (at != v.size()) throw bad();
 }
 
 void SlotSource::attach(engine::Simulation& sim) {
@@ -349,6 +422,7 @@ void SlotSource::attach(engine::Simulation& sim) {
     u_row_ = s[8];
     retry_ = s[9] != 0.0;
     pending_r_ = s.size() > 10 ? s[10] : 0.0;
+    if (hold_layers_ > 0) restore_held(sim);
     restore_pending(sim, c_.name);
   } else {
     save(sim);
@@ -359,6 +433,7 @@ void SlotSource::attach(engine::Simulation& sim) {
       added_now_.clear();
       store_pending(s, c_.name, added_now_);  // drops the entry
     }
+    hold_stream(s);
     if (finished() || t < c_.start) return;
     const double n = std::floor(expected(t) + 0.5);
     target_ = c_.count > 0 ? std::min<std::size_t>(c_.count, static_cast<std::size_t>(n)) : static_cast<std::size_t>(n);
@@ -382,6 +457,7 @@ void SlotSource::attach(engine::Simulation& sim) {
           if (retry_) ++short_rows_;  // the last row ended short of its credit
           retry_ = place_row(s, rows_, advance, false);
           ++rows_;
+          if (hold_layers_ > 0) release_layers(s, rows_ - 1 - hold_layers_);
           u_row_ = u_now;
           t_row_ = u_now > 0 ? te - advance / u_now : te;
         } else if (retry_) {
@@ -392,20 +468,16 @@ void SlotSource::attach(engine::Simulation& sim) {
       }
     }
     if (t >= c_.end) past_end_ = true;
+    if (finished() && !held_.empty()) release_layers(s, rows_);  // no layer comes after these
     save(s);
     store_pending(s, c_.name, added_now_);
   });
 }
 
 std::vector<Vec3> SlotSource::retry_points(long k) const {
-  if (dimension_ == 3) {  // the three FCC layer positions together (points ~1.15 R apart)
-    std::vector<Vec3> out = row_points(k);
-    for (long m = 1; m <= 2; ++m) {
-      const auto more = row_points(k + m);
-      out.insert(out.end(), more.begin(), more.end());
-    }
-    return out;
-  }
+  // 3-D: the layer's own sites (free grains can block them only where the stream ahead has stopped;
+  // a grain off the lattice would block the next layer's sites).
+  if (dimension_ == 3) return row_points(k);
   std::vector<Vec3> out;  // every R / 2 across the slot
   const double R = r_lattice_;
   for (double s = R; s <= width_ - R + 1e-9 * R; s += 0.5 * R) out.push_back(c_.from + R * c_.direction + s * es_);
@@ -413,25 +485,17 @@ std::vector<Vec3> SlotSource::retry_points(long k) const {
 }
 
 SlotSource::LayerNeighbours SlotSource::near_layer(engine::Simulation& sim, const Vec3& o, const Vec3& normal) const {
-  // Where the particles will be at the next step's rebuild (after the drift), as slot coordinates
-  // (s across, offset from the layer, z), every rank's (a periodic z is unwrapped to both sides).
+  // 2-D parking: where the particles will be at the next step's rebuild (after the drift), as slot
+  // coordinates (s across, offset from the layer), every rank's.
   const double R = r_lattice_, dt = sim.dt();
   const auto& p = sim.particles();
-  const auto& dom = sim.config().domain;
-  const bool wrap_z = dimension_ == 3 && dom.periodic[2];
-  const double lz = dom.hi.z() - dom.lo.z(), zlo = dimension_ == 3 ? c_.depth[0] : 0.0, zhi = dimension_ == 3 ? c_.depth[1] : 0.0;
   std::vector<double> mine;
   for (std::size_t i = 0; i < p.n_local; ++i) {
-    const Vec3 xi = p.x[i] + dt * p.v[i];
+    const Vec3 x = p.x[i] + dt * p.v[i];
     const double reach = p.radius[i] + R;
-    for (int w = wrap_z ? -1 : 0; w <= (wrap_z ? 1 : 0); ++w) {
-      Vec3 x = xi;
-      x.z() += w * lz;
-      const double off = (x - o).dot(normal), s = (x - o).dot(es_);
-      if (std::abs(off) >= reach || s < -reach || s > width_ + reach) continue;
-      if (dimension_ == 3 && (x.z() < zlo - reach || x.z() > zhi + reach)) continue;
-      mine.insert(mine.end(), {s, off, x.z(), p.radius[i]});
-    }
+    const double off = (x - o).dot(normal), s = (x - o).dot(es_);
+    if (std::abs(off) >= reach || s < -reach || s > width_ + reach) continue;
+    mine.insert(mine.end(), {s, off, p.radius[i]});
   }
   int count = static_cast<int>(mine.size()), ranks = 1;
   MPI_Comm_size(sim.comm(), &ranks);
@@ -443,16 +507,12 @@ SlotSource::LayerNeighbours SlotSource::near_layer(engine::Simulation& sim, cons
   LayerNeighbours n;
   n.cell = 2 * R;  // reach r + r_j <= 2 R_L: a candidate's neighbours lie in its cell and the next ones
   n.s0 = -2 * R;
-  n.z0 = zlo - 2 * R;
   n.ns = static_cast<long>((width_ + 4 * R) / n.cell) + 1;
-  n.nz = dimension_ == 3 ? static_cast<long>((zhi - zlo + 4 * R) / n.cell) + 1 : 1;
-  n.bins.assign(static_cast<std::size_t>(n.ns * n.nz), {});
-  for (std::size_t j = 0; j + 3 < all.size(); j += 4) {
+  n.bins.assign(static_cast<std::size_t>(n.ns), {});
+  for (std::size_t j = 0; j + 2 < all.size(); j += 3) {
     const std::size_t k = n.s.size();
-    n.s.push_back(all[j]), n.off.push_back(all[j + 1]), n.z.push_back(all[j + 2]), n.r.push_back(all[j + 3]);
-    const long bs = std::clamp(static_cast<long>(std::floor((all[j] - n.s0) / n.cell)), 0L, n.ns - 1);
-    const long bz = dimension_ == 3 ? std::clamp(static_cast<long>(std::floor((all[j + 2] - n.z0) / n.cell)), 0L, n.nz - 1) : 0L;
-    n.bins[static_cast<std::size_t>(bz * n.ns + bs)].push_back(k);
+    n.s.push_back(all[j]), n.off.push_back(all[j + 1]), n.r.push_back(all[j + 2]);
+    n.bins[static_cast<std::size_t>(std::clamp(static_cast<long>(std::floor((all[j] - n.s0) / n.cell)), 0L, n.ns - 1))].push_back(k);
   }
   return n;
 }
@@ -460,15 +520,13 @@ SlotSource::LayerNeighbours SlotSource::near_layer(engine::Simulation& sim, cons
 bool SlotSource::free_on_layer(const LayerNeighbours& near, const Vec3& o, const Vec3& x, double r,
                                const std::vector<engine::ParticleSeed>& placed) const {
   const double tol = 1e-3 * r_lattice_;
-  const double s = (x - o).dot(es_), z = x.z();
+  const double s = (x - o).dot(es_);
   const long bs = static_cast<long>(std::floor((s - near.s0) / near.cell));
-  const long bz = dimension_ == 3 ? static_cast<long>(std::floor((z - near.z0) / near.cell)) : 0L;
-  for (long cz = std::max(0L, bz - 1); cz <= std::min(near.nz - 1, bz + 1); ++cz)
-    for (long cs = std::max(0L, bs - 1); cs <= std::min(near.ns - 1, bs + 1); ++cs)
-      for (std::size_t j : near.bins[static_cast<std::size_t>(cz * near.ns + cs)]) {
-        const double ds = s - near.s[j], dz = dimension_ == 3 ? z - near.z[j] : 0.0, reach = r + near.r[j] - tol;
-        if (ds * ds + near.off[j] * near.off[j] + dz * dz < reach * reach) return false;
-      }
+  for (long cs = std::max(0L, bs - 1); cs <= std::min(near.ns - 1, bs + 1); ++cs)
+    for (std::size_t j : near.bins[static_cast<std::size_t>(cs)]) {
+      const double ds = s - near.s[j], reach = r + near.r[j] - tol;
+      if (ds * ds + near.off[j] * near.off[j] < reach * reach) return false;
+    }
   for (const auto& q : placed) {
     const double reach = r + q.radius - tol;
     if ((x - q.x).squaredNorm() < reach * reach) return false;
@@ -482,14 +540,97 @@ engine::ParticleSeed SlotSource::seed_at(const Vec3& x, double r, double t, doub
   sd.radius = r;
   sd.v = draw_velocity(rng_, t, s);
   sd.material = material_;
+  if (hold_layers_ > 0) {  // held: the stream's mean speed now, u(s) and the noise at the release
+    const double f = profile_factor(c_, s / width_), u = speed_at(c_.speed, t);
+    row_profile_.push_back(f);
+    row_noise_.push_back(sd.v - u * f * c_.direction);
+    sd.v = u * c_.direction;
+  }
   return sd;
 }
 
-void SlotSource::add_seeds(engine::Simulation& sim, const std::vector<engine::ParticleSeed>& seeds) {
+void SlotSource::add_seeds(engine::Simulation& sim, const std::vector<engine::ParticleSeed>& seeds, long layer) {
   if (seeds.empty()) return;
-  sim.add_particles(seeds);
+  const GlobalId first = sim.add_particles(seeds);
   added_now_.insert(added_now_.end(), seeds.begin(), seeds.end());
   injected_ += seeds.size();
+  if (hold_layers_ > 0) {
+    held_.push_back({layer, first, std::move(row_profile_), std::move(row_noise_), std::vector<char>(seeds.size(), 0)});
+    row_profile_.clear();
+    row_noise_.clear();
+  }
+}
+
+std::size_t SlotSource::held_particles() const {
+  std::size_t n = 0;
+  for (const auto& h : held_)
+    for (char r : h.released) n += r ? 0 : 1;
+  return n;
+}
+
+namespace {
+// The held layer and index of global id g, or nullptr (held_ is in id order: few entries).
+template <class Layers>
+auto find_held(Layers& held, GlobalId g) -> decltype(&held.front()) {
+  if (held.empty() || g < held.front().first) return nullptr;
+  for (auto& h : held)
+    if (g >= h.first && g < h.first + static_cast<GlobalId>(h.released.size())) return &h;
+  return nullptr;
+}
+}  // namespace
+
+void SlotSource::hold_stream(engine::Simulation& sim) {
+  if (held_.empty()) return;
+  auto& p = sim.particles();
+  const Vec3 g = sim.config().gravity;
+  std::vector<GlobalId> mine;  // held grains a contact force pushes: the stream ahead has stopped
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    const auto* h = find_held(held_, p.gid[i]);
+    if (h && !h->released[static_cast<std::size_t>(p.gid[i] - h->first)] &&
+        (p.force[i] - p.mass[i] * g).norm() > release_force_)
+      mine.push_back(p.gid[i]);
+  }
+  int count = static_cast<int>(mine.size()), total = 0, ranks = 1;
+  MPI_Allreduce(&count, &total, 1, MPI_INT, MPI_SUM, sim.comm());
+  if (total > 0) {  // every rank marks them, so that a grain that migrates stays released
+    MPI_Comm_size(sim.comm(), &ranks);
+    std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
+    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.comm());
+    for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
+    std::vector<GlobalId> all(static_cast<std::size_t>(total));
+    MPI_Allgatherv(mine.data(), count, MPI_INT64_T, all.data(), counts.data(), displs.data(), MPI_INT64_T, sim.comm());
+    for (GlobalId id : all) find_held(held_, id)->released[static_cast<std::size_t>(id - find_held(held_, id)->first)] = 1;
+    early_releases_ += total;
+  }
+  const double u = speed_at(c_.speed, std::min(sim.time(), c_.end));
+  std::sort(mine.begin(), mine.end());
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    const auto* h = find_held(held_, p.gid[i]);
+    if (!h) continue;
+    const auto k = static_cast<std::size_t>(p.gid[i] - h->first);
+    if (std::binary_search(mine.begin(), mine.end(), p.gid[i])) {
+      p.v[i] = u * h->profile[k] * c_.direction + h->noise[k];  // its force acts from the next kick on
+    } else if (!h->released[k]) {
+      // Rigid at U(t): with no force the next half kick leaves v, and every held grain drifts alike.
+      p.v[i] = u * c_.direction;
+      p.omega[i] = Vec3::Zero();
+      p.force[i] = Vec3::Zero();
+      p.torque[i] = Vec3::Zero();
+    }
+  }
+}
+
+void SlotSource::release_layers(engine::Simulation& sim, long up_to_layer) {
+  auto& p = sim.particles();
+  const double u = speed_at(c_.speed, std::min(sim.time(), c_.end));
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    const auto* h = find_held(held_, p.gid[i]);
+    if (!h || h->layer > up_to_layer) continue;
+    const auto k = static_cast<std::size_t>(p.gid[i] - h->first);
+    if (!h->released[k]) p.v[i] = u * h->profile[k] * c_.direction + h->noise[k];
+  }
+  held_.erase(std::remove_if(held_.begin(), held_.end(), [&](const HeldLayer& h) { return h.layer <= up_to_layer; }),
+              held_.end());
 }
 
 bool SlotSource::park_row(engine::Simulation& sim, double advance) {
@@ -520,7 +661,7 @@ bool SlotSource::park_row(engine::Simulation& sim, double advance) {
     }
     pending_r_ = 0;
   }
-  add_seeds(sim, seeds);
+  add_seeds(sim, seeds, rows_);
   return short_row;
 }
 
@@ -600,64 +741,12 @@ bool SlotSource::place_row(engine::Simulation& sim, long k, double advance, bool
     }
     seeds.push_back(seed_at(pts[q], draw_radius(rng_, c_.radius_distribution, c_.radius), t, (pts[q] - o).dot(es_)));
   }
-  if (dimension_ == 3 && seeds.size() < want) {
-    // 3-D: a site blocked by a neighbour that the transverse noise moved a little is often free a
-    // fraction of R away: try positions around the blocked sites (in the profile's race order), across
-    // the seam of a periodic depth too. Measured on chamber_3d_mini.yaml to 0.05 s (1289 asked for):
-    // 898 delivered without; jitter 0.5 / 1.0 / 1.5 R with 12 tries 1026 / 1060 / 1058; with the seam
-    // 1108 (1.0 R, 12), 1130 (1.5 R, 24), 1138 (2-3 R, 48).
-    constexpr int kJitters = 24;
-    constexpr double kJitterRadius = 1.5;  // in R
-    constexpr int kFailedSitesToStop = 8;
-    const LayerNeighbours near = near_layer(sim, o, normal);
-    std::vector<std::pair<double, std::size_t>> jitter_order;
-    for (std::size_t q = 0; q < n; ++q)
-      if (blocked[q])
-        jitter_order.emplace_back(-std::log(rng_.uniform_open()) / std::max(profile_factor(c_, (pts[q] - o).dot(es_) / width_), 1e-12), q);
-    std::sort(jitter_order.begin(), jitter_order.end());
-    const double jitter = kJitterRadius * R;
-    const double depth = c_.depth[1] - c_.depth[0];
-    const bool wrap = wrap_z && std::abs(depth - lz) < 1e-9 * depth;  // the slot spans the whole periodic depth
-    int failed_in_a_row = 0;
-    for (const auto& [key, q] : jitter_order) {
-      // Several blocked sites in a row with no room near them: the layer is full for now (this phase
-      // runs at every retry step, so it must not try every blocked site each time).
-      if (seeds.size() == want || failed_in_a_row >= kFailedSitesToStop) break;
-      ++failed_in_a_row;
-      for (int a = 0; a < kJitters; ++a) {
-        double du = 0, dv = 0;
-        do {  // uniform in the unit disc
-          du = 2 * rng_.uniform() - 1, dv = 2 * rng_.uniform() - 1;
-        } while (du * du + dv * dv > 1);
-        Vec3 x = pts[q] + jitter * du * es_ + Vec3(0, 0, jitter * dv);
-        const double s = (x - o).dot(es_);
-        if (s < R || s > width_ - R) continue;
-        if (wrap) {
-          if (x.z() < c_.depth[0]) x.z() += depth;
-          if (x.z() >= c_.depth[1]) x.z() -= depth;
-        } else if (x.z() < c_.depth[0] + R || x.z() > c_.depth[1] - R) {
-          continue;
-        }
-        if (!free_on_layer(near, o, x, R, seeds)) continue;
-        if (wrap) {
-          bool clash = false;
-          for (const auto& sd : seeds)
-            for (double w : {-depth, depth}) {
-              const Vec3 img = sd.x + Vec3(0, 0, w);
-              if ((x - img).squaredNorm() < (R + sd.radius) * (R + sd.radius)) clash = true;
-            }
-          if (clash) continue;
-        }
-        seeds.push_back(seed_at(x, draw_radius(rng_, c_.radius_distribution, c_.radius), t, s));
-        failed_in_a_row = 0;
-        break;
-      }
-    }
-  }
-  add_seeds(sim, seeds);
+  add_seeds(sim, seeds, k);
   // 2-D: short when fewer points were free than asked for (a retry row's spacing rule may place fewer
-  // still; kept as it was when the 2-D references were measured); 3-D: short when fewer were placed.
-  return dimension_ == 3 ? seeds.size() < want : short_row;
+  // still; kept as it was when the 2-D references were measured); 3-D: short when fewer were placed
+  // because sites were blocked (a layer that took all its sites leaves its credit to the next: the
+  // two stackings hold different counts, and retrying a full layer could place nothing).
+  return dimension_ == 3 ? seeds.size() < want && order.size() < n : short_row;
 }
 
 }  // namespace sandshot::cases

@@ -211,19 +211,20 @@ void Simulation::check_seeds(const std::vector<ParticleSeed>& seeds) const {
   }
 }
 
-std::size_t Simulation::add_particles(const std::vector<ParticleSeed>& seeds) {
+GlobalId Simulation::add_particles(const std::vector<ParticleSeed>& seeds) {
   check_seeds(seeds);
+  const GlobalId first = next_id_ + static_cast<GlobalId>(pending_add_.size());  // ids are handed out in pending order at the rebuild
   pending_add_.insert(pending_add_.end(), seeds.begin(), seeds.end());
   rebuild_requested_ = true;
-  return seeds.size();
+  return first;
 }
 
-std::size_t Simulation::add_particles(std::vector<ParticleSeed>&& seeds) {
+GlobalId Simulation::add_particles(std::vector<ParticleSeed>&& seeds) {
   if (!pending_add_.empty()) return add_particles(std::as_const(seeds));
   check_seeds(seeds);
   pending_add_ = std::move(seeds);
   rebuild_requested_ = true;
-  return pending_add_.size();
+  return next_id_;
 }
 
 std::size_t Simulation::remove_particles(const std::function<bool(std::size_t)>& remove) {

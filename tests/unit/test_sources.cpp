@@ -11,6 +11,8 @@
 #include <mpi.h>
 
 #include <cmath>
+#include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -195,7 +197,7 @@ TEST(SlotSource, PaperInletDeliveredFraction) {
   EXPECT_LE(ratio, 1.0);
 }
 
-// A small 3-D slot (FCC layers).
+// A small 3-D slot (square layers on each other's hollows).
 TEST(SlotSource, ThreeDimensionalSlotFollowsRate) {
   const char* y = R"(
 dimension: 3
@@ -216,9 +218,14 @@ sources:
   hooks.attach(sim);
   const auto& src = *hooks.slots()[0];
   EXPECT_NEAR(src.slot_measure(), 0.02 * 0.02, 1e-15);
-  EXPECT_NEAR(src.row_spacing(), std::sqrt(8.0 / 3.0) * 0.0025, 1e-15);
+  // Square layers kept R from the slot's edges (20 x 20 mm, R = 2.5 mm, not periodic): 4 x 4 sites, and
+  // 3 x 3 on their hollows; spaced so that 12.5 spheres a layer carry phi = 0.4 over 400 mm^2.
   const std::size_t layer = src.row_points(0).size();
-  EXPECT_GE(layer, 12u);
+  EXPECT_EQ(layer, 16u);
+  EXPECT_EQ(src.row_points(1).size(), 9u);
+  const double v_p = 4.0 / 3.0 * M_PI * std::pow(0.0025, 3);
+  EXPECT_NEAR(src.row_spacing(), 12.5 * v_p / (0.4 * 0.02 * 0.02), 1e-12);
+  EXPECT_NEAR(src.lattice_capacity(), 12.5 * v_p / (0.02 * 0.02 * std::sqrt(2.0) * 0.0025), 1e-12);
   double worst_behind = 0, worst_overlap = 0;
   long k = 0;
   while (sim.time() < 0.015) {
@@ -240,14 +247,9 @@ sources:
   }
 }
 
-// A dense noisy 3-D stream in a periodic slice (the 3-D cases' inlet): with the paper's noise the FCC
-// sites of a layer are often blocked by grains of the last layer moved a little sideways; sites tried
-// again around the blocked ones (and across the periodic seam) carry most of the stream. Measured
-// 2026-12-13 on this setup to 0.04 s: 69.4 % delivered with the lattice sites alone, 87.0 % with the jitter at
-// every blocked site, 83.7 % with the jitter stopped after 8 blocked sites in a row without room (kept: the
-// 3-D mini to 0.1 s ran 34 s instead of 61 s, back to back on this 2-core VM).
-TEST(SlotSource, NoisyDenseStreamInAPeriodicSliceIsMostlyDelivered) {
-  const char* y = R"(
+// A dense noisy 3-D stream in a periodic slice: the 3-D cases' inlet (the paper's noise), R = 2 mm in a
+// 24 x 20 mm periodic slot.
+const char* kSlot3dNoisy = R"(
 dimension: 3
 domain: {lo: [-0.03, 0.0, 0.0], hi: [0.03, 0.25, 0.02], periodic: [false, false, true]}
 time: {end: 0.05, dt: auto, collision_steps: 10}
@@ -261,7 +263,15 @@ sources:
      direction: [0, -1, 0], speed: {times: [0], values: [3.0]}, packing_fraction: 0.6,
      noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}, end: 1, seed: 3}
 )";
-  const auto cfg = io::parse_case(y, "slot3.yaml");
+
+// Before the hold, the paper's
+// noise moved the last layer's grains 0.1-0.3 R sideways per layer time and blocked the next layer's
+// sites: 69.4 % delivered with the FCC sites alone, 83.7 % with positions tried around the blocked ones
+// (measured 2026-12-13 on this setup to 0.04 s). With the two newest layers held (they move rigidly and
+// get their noise on release) and square layers that wrap across the seam: 98.4 % (the rest is the
+// credit of the layer being filled).
+TEST(SlotSource, NoisyDenseStreamInAPeriodicSliceIsMostlyDelivered) {
+  const auto cfg = io::parse_case(kSlot3dNoisy, "slot3.yaml");
   engine::Simulation sim(cfg, MPI_COMM_WORLD);
   cases::StandardCaseHooks hooks(cfg);
   hooks.attach(sim);
@@ -276,8 +286,116 @@ sources:
   if (sim.rank() == 0)
     std::printf("[slot 3-D, phi 0.6, 3 m/s + noise, periodic] t = %.4f s: injected %zu of %.1f (%.3f), worst overlap/R %.2e\n",
                 sim.time(), src.injected(), src.expected(sim.time()), delivered, worst_overlap);
-  EXPECT_GT(delivered, 0.82);
+  EXPECT_GT(delivered, 0.97);
+  EXPECT_EQ(src.short_rows(), 0);
   EXPECT_LT(worst_overlap, 0.01);  // contacts of the noisy stream; an overlapping placement would be ~R
+}
+
+std::set<GlobalId> held_ids(engine::Simulation& sim) {
+  std::set<GlobalId> ids;
+  const auto& v = sim.extra_state().at("source.shot.held");
+  std::size_t at = 2;
+  for (std::size_t l = 0; l < static_cast<std::size_t>(v[1]); ++l) {
+    const auto first = static_cast<GlobalId>(v[at + 1]);
+    const auto n = static_cast<std::size_t>(v[at + 2]);
+    at += 3;
+    for (std::size_t k = 0; k < n; ++k, at += 5)
+      if (v[at + 4] == 0.0) ids.insert(first + static_cast<GlobalId>(k));
+  }
+  return ids;
+}
+
+// The 3-D slot's hold, on the dense noisy stream: held grains move rigidly at U (all by the same
+// U dt per step), a layer leaves the hold with u(s) and the paper's noise (along within +-0.2 m/s,
+// across uniform in +-1 m/s: sd 1/sqrt 3), and a stream that stops ahead (a floor 15 mm below the slot)
+// releases the held grains it presses instead of being rammed (overlaps stay those of the noisy
+// collisions, well under the 5 % R the fast presets allow at their largest impact).
+TEST(SlotSource, HeldLayersMoveRigidlyAndLeaveWithTheirNoise) {
+  const auto cfg = io::parse_case(kSlot3dNoisy, "slot3.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  const auto& src = *hooks.slots()[0];
+  EXPECT_EQ(src.held_layers(), 2);
+  std::map<GlobalId, Vec3> before;
+  std::set<GlobalId> held_before;
+  double worst_rigid = 0, sa = 0, scx = 0, scz = 0, amax = 0, cmax = 0;
+  long released = 0, rigid_checked = 0;
+  while (sim.time() < 0.02) {
+    sim.step();
+    const auto held = held_ids(sim);
+    std::map<GlobalId, Vec3> now;
+    for (const auto& p : sim.gather()) {
+      now[p.id] = p.x;
+      if (held.count(p.id)) {
+        EXPECT_EQ(p.v, Vec3(0, -3.0, 0)) << "held id " << p.id;
+        if (before.count(p.id)) {
+          worst_rigid = std::max(worst_rigid, (p.x - before[p.id] - Vec3(0, -3.0 * sim.dt(), 0)).norm());
+          ++rigid_checked;
+        }
+      } else if (held_before.count(p.id)) {  // released in this step: its velocity is u + noise exactly
+        const Vec3 noise = p.v - Vec3(0, -3.0, 0);
+        sa += noise.y() * noise.y(), scx += noise.x() * noise.x(), scz += noise.z() * noise.z();
+        amax = std::max(amax, std::abs(noise.y())), cmax = std::max({cmax, std::abs(noise.x()), std::abs(noise.z())});
+        ++released;
+      }
+    }
+    before = std::move(now);
+    held_before = held;
+  }
+  const double n = static_cast<double>(released);
+  if (sim.rank() == 0)
+    std::printf("[slot 3-D hold] %ld released: along rms %.4f max %.4f, across rms %.4f %.4f max %.4f; rigid drift error %.1e m "
+                "(%ld checks); early releases %ld\n",
+                released, std::sqrt(sa / n), amax, std::sqrt(scx / n), std::sqrt(scz / n), cmax, worst_rigid, rigid_checked,
+                src.early_releases());
+  ASSERT_GT(released, 300);
+  EXPECT_GT(rigid_checked, 10000);
+  EXPECT_LT(worst_rigid, 1e-12);
+  EXPECT_LE(amax, 0.2 + 1e-12);
+  EXPECT_NEAR(std::sqrt(sa / n), 0.0880, 0.01);  // N(0, 0.1) truncated at 2 sd: sd 0.0880
+  EXPECT_LE(cmax, 1.0 + 1e-12);
+  EXPECT_NEAR(std::sqrt(scx / n), 1 / std::sqrt(3.0), 0.05);
+  EXPECT_NEAR(std::sqrt(scz / n), 1 / std::sqrt(3.0), 0.05);
+  EXPECT_EQ(src.early_releases(), 0);  // the free stream never presses the hold
+}
+
+TEST(SlotSource, AStoppedStreamReleasesTheHold) {
+  auto y = std::string(kSlot3dNoisy) +
+           "walls:\n  - {type: plane, material: sand, point: [0, 0.225, 0], normal: [0, 1, 0]}\n";
+  const auto cfg = io::parse_case(y, "slot3.yaml");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks hooks(cfg);
+  hooks.attach(sim);
+  const auto& src = *hooks.slots()[0];
+  double worst_overlap = 0;
+  long k = 0;
+  while (sim.time() < 0.05) {
+    sim.step();
+    if (++k % 20 == 0) worst_overlap = std::max(worst_overlap, sim.max_overlap_ratio());
+  }
+  const double delivered = static_cast<double>(src.injected()) / src.expected(sim.time());
+  if (sim.rank() == 0)
+    std::printf("[slot 3-D hold, floor 15 mm below] t = %.3f s: delivered %.3f, early releases %ld, held %zu, worst overlap/R %.2e\n",
+                sim.time(), delivered, src.early_releases(), src.held_particles(), worst_overlap);
+  EXPECT_GT(src.early_releases(), 50);
+  EXPECT_LT(delivered, 0.9);  // the gap below the slot is full: the stream backs up
+  EXPECT_LT(worst_overlap, 0.05);
+  EXPECT_LE(src.held_particles(), 2 * src.row_points(0).size());
+}
+
+// A 3-D stream asked for more than its layers can carry is refused, naming the key and the capacity.
+TEST(SlotSource, ThreeDimensionalCapacityIsChecked) {
+  const auto cfg = io::parse_case(replaced(kSlot3dNoisy, "packing_fraction: 0.6", "packing_fraction: 0.7"), "slot3.yaml");
+  try {
+    cases::SlotSource src(cfg.sources[0], cfg);
+    FAIL() << "no error";
+  } catch (const io::ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("source 'shot'"), std::string::npos) << what;
+    EXPECT_NE(what.find("packing_fraction 0.7"), std::string::npos) << what;
+    EXPECT_NE(what.find("carries (0.67"), std::string::npos) << what;  // 55 spheres per two layers of 2.83 mm
+  }
 }
 
 // (3) Velocity noise (seed paper Section 5.4): along N(0, 0.1) truncated at +-0.2 m/s, across uniform in +-1 m/s.
@@ -602,13 +720,21 @@ TEST(SlotSource, ConfigErrorsNameTheKey) {
 }
 
 // (8) A restart from a saved state continues the injection bitwise.
-void expect_continues_exactly(const std::string& y) {
+// with_pending: save in a step whose hook added particles (they join at the next rebuild, so the state
+// must carry them); otherwise (3-D, whose layers come every ~800 steps and rarely in a rebuild's step)
+// in the first step after 0.004 s, with layers held, and on for `steps` (3-D: long enough for layers to
+// be placed and released after the restart).
+void expect_continues_exactly(const std::string& y, bool with_pending = true, int steps = 600) {
   const auto cfg = io::parse_case(y, "slot.yaml");
   engine::Simulation a(cfg, MPI_COMM_WORLD);
   cases::StandardCaseHooks ha(cfg);
   ha.attach(a);
-  // Save in a step whose hook added particles (they join at the next rebuild, so the state must carry them).
-  while (a.time() < 0.004 || !a.rebuilt_this_step() || a.extra_state().count("source.shot.pending") == 0) a.step();
+  while (a.time() < 0.004 ||
+         (with_pending && (!a.rebuilt_this_step() || a.extra_state().count("source.shot.pending") == 0)))
+    a.step();
+  if (!with_pending) {
+    ASSERT_GT(ha.slots()[0]->held_particles(), 0u);
+  }
   const auto& sa_src = *ha.slots()[0];
   const std::size_t at_save = sa_src.injected();
   ASSERT_GT(at_save, 0u);
@@ -620,7 +746,7 @@ void expect_continues_exactly(const std::string& y) {
   const auto& sb_src = *hb.slots()[0];
   EXPECT_EQ(sb_src.injected(), at_save);
   EXPECT_EQ(sb_src.rows(), sa_src.rows());
-  for (int k = 0; k < 600; ++k) {
+  for (int k = 0; k < steps; ++k) {
     a.step();
     b.step();
   }
@@ -628,6 +754,10 @@ void expect_continues_exactly(const std::string& y) {
   EXPECT_EQ(sa_src.injected(), sb_src.injected());
   EXPECT_EQ(sa_src.deficit(), sb_src.deficit());
   EXPECT_EQ(a.extra_state().at("source.shot"), b.extra_state().at("source.shot"));
+  EXPECT_EQ(a.extra_state().count("source.shot.held"), b.extra_state().count("source.shot.held"));
+  if (a.extra_state().count("source.shot.held")) {
+    EXPECT_EQ(a.extra_state().at("source.shot.held"), b.extra_state().at("source.shot.held"));
+  }
   const auto pa = a.gather(), pb = b.gather();
   ASSERT_EQ(pa.size(), pb.size());
   for (std::size_t i = 0; i < pa.size(); ++i) {
@@ -642,6 +772,8 @@ TEST(SlotSource, ContinuesExactlyFromSavedState) {
                                  "    seed: 7\n    noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}") +
                         "deterministic: true\n";
   expect_continues_exactly(y);
+  // 3-D with the hold, whose state includes the held layers
+  expect_continues_exactly(std::string(kSlot3dNoisy) + "deterministic: true\n", false, 2500);
   // parked rows (a distribution), whose state includes the radius waiting for a position
   expect_continues_exactly(replaced(y, "radius: 0.0025", "radius_distribution: {kind: lognormal, median: 0.0025, sigma: 0.3, min: 0.00125, max: 0.005}"));
 }

@@ -7,9 +7,12 @@
 //
 // The slot source (the DISAMATIC sand slot, seed paper Sections 5.3-5.4) feeds a dense stream
 // through a segment (2-D) or rectangle (3-D) at n_dot(t) = phi U(t) A / <V_p>, U(t) piecewise linear
-// in time: hexagonal rows (2-D) or FCC layers (3-D) of lattice points just inside the slot, one each
-// time the last row has moved a row spacing, filled at free points up to a credit accumulator
-// target round(integral of n_dot); what cannot be placed is carried and reported as the deficit.
+// in time: hexagonal rows (2-D) or square layers stacked on each other's hollows (3-D, spaced so that
+// the layers carry phi) of lattice points just inside the slot, one each time the last row has moved a
+// row spacing, filled at free points up to a credit accumulator target round(integral of n_dot); what
+// cannot be placed is carried and reported as the deficit. In 3-D the newest layers are held: they
+// move rigidly at U(t) (their forces ignored, like LIGGGHTS' frozen insertion region) and get the
+// profile and the noise when they leave the hold, so that the noise never blocks the next layer.
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/io/config.hpp>
 
@@ -103,6 +106,11 @@ class SlotSource {
   // The velocity a particle placed at slot coordinate s (m from `from`) gets at time t (noise from rng).
   Vec3 draw_velocity(SplitMix64& rng, double t, double s) const;
   SplitMix64& rng() { return rng_; }
+  // 3-D: the largest phi the layers carry (at their closest spacing) and the layers held.
+  double lattice_capacity() const { return capacity_; }
+  int held_layers() const { return hold_layers_; }
+  std::size_t held_particles() const;
+  long early_releases() const { return early_releases_; }  // held grains released by a contact force
 
  private:
   // Place up to the credit at free points of row k (retry: a finer set of points at the slot).
@@ -116,13 +124,14 @@ class SlotSource {
   bool park_row(engine::Simulation& sim, double advance);
   // A particle of radius r at x (slot coordinate s) with the inflow velocity and noise at time t.
   engine::ParticleSeed seed_at(const Vec3& x, double r, double t, double s);
-  // Hand this call's particles to the simulation (they join at the next rebuild) and count them.
-  void add_seeds(engine::Simulation& sim, const std::vector<engine::ParticleSeed>& seeds);
-  // Every rank's particles near a layer, binned by slot coordinates (s across, z) in cells of 2 R_L.
+  // Hand this call's particles of row `layer` to the simulation (they join at the next rebuild) and
+  // count them (3-D: they are held).
+  void add_seeds(engine::Simulation& sim, const std::vector<engine::ParticleSeed>& seeds, long layer);
+  // 2-D parking: every rank's particles near the layer, binned by the slot coordinate s in cells of 2 R_L.
   struct LayerNeighbours {
-    std::vector<double> s, off, z, r;  // slot coordinates, offset from the layer, radius
-    double s0 = 0, z0 = 0, cell = 1;
-    long ns = 1, nz = 1;
+    std::vector<double> s, off, r;  // slot coordinate, offset from the layer, radius
+    double s0 = 0, cell = 1;
+    long ns = 1;
     std::vector<std::vector<std::size_t>> bins;
   };
   LayerNeighbours near_layer(engine::Simulation& sim, const Vec3& o, const Vec3& normal) const;
@@ -130,10 +139,34 @@ class SlotSource {
   bool free_on_layer(const LayerNeighbours& near, const Vec3& o, const Vec3& x, double r,
                      const std::vector<engine::ParticleSeed>& placed) const;
   void save(engine::Simulation& sim) const;
+  // 3-D hold: the grains of the newest layers move rigidly at U(t); a layer is released (given
+  // u(s) and its noise) once hold_layers_ newer layers exist, a grain earlier when a contact force
+  // above release_force_ acts on it (the stream ahead has stopped: holding it would ram it).
+  struct HeldLayer {
+    long layer = 0;
+    GlobalId first = 0;                  // the layer's grains have ids first, first + 1, ...
+    std::vector<double> profile;         // u(s) / U of each grain
+    std::vector<Vec3> noise;             // its velocity noise
+    std::vector<char> released;          // released early
+  };
+  void size_layers(const io::CaseConfig& case_config);  // 3-D lattice, spacing, capacity, hold
+  void hold_stream(engine::Simulation& sim);
+  void release_layers(engine::Simulation& sim, long up_to_layer);  // and drop them from held_
+  void save_held(engine::Simulation& sim) const;
+  void restore_held(engine::Simulation& sim);
 
   io::SourceConfig c_;
   int material_ = 0;
   int dimension_ = 3;
+  int hold_layers_ = 0;
+  bool wrap_z_ = false;       // 3-D: the slot spans a periodic depth (its layers wrap across the seam)
+  double a_z_ = 0;            // 3-D: lattice spacing along z
+  double capacity_ = 0;       // 3-D: phi of the layers at their closest spacing
+  double release_force_ = 0;  // N
+  std::vector<HeldLayer> held_;
+  std::vector<double> row_profile_;  // profile and noise of the grains being placed (3-D)
+  std::vector<Vec3> row_noise_;
+  long early_releases_ = 0;
   double width_ = 0, area_ = 0, mean_measure_ = 0, r_lattice_ = 0, h_ = 0;
   bool parked_ = false;   // park_row instead of the lattice (2-D with a radius distribution)
   double pending_r_ = 0;  // parking: the drawn radius still waiting for a free position (0: none)

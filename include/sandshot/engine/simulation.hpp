@@ -90,9 +90,10 @@ class Simulation {
   void add_body_force(BodyForce force);
 
   // Add particles (all ranks call it with the same list; each keeps those in its blocks), at the
-  // next rebuild, which this forces. Ids continue from the largest id so far. Returns the count.
-  std::size_t add_particles(const std::vector<ParticleSeed>& seeds);
-  std::size_t add_particles(std::vector<ParticleSeed>&& seeds);  // the same, taking the buffer over
+  // next rebuild, which this forces. Ids continue from the largest id so far. Returns the id the
+  // first seed will get (the seeds get consecutive ids, in order).
+  GlobalId add_particles(const std::vector<ParticleSeed>& seeds);
+  GlobalId add_particles(std::vector<ParticleSeed>&& seeds);  // the same, taking the buffer over
   // Remove local particles for which remove(i) is true (at the next rebuild, which this forces);
   // counted as removed, not lost. Returns the local count.
   std::size_t remove_particles(const std::function<bool(std::size_t)>& remove);
