@@ -264,6 +264,27 @@ sources:
      noise: {along_sd: 0.1, along_truncate: 0.2, across_max: 1.0}, end: 1, seed: 3}
 )";
 
+// A case with its simulation and the standard hooks attached; slot() is its first slot source.
+struct SlotCase {
+  explicit SlotCase(const std::string& yaml) : cfg(io::parse_case(yaml, "slot3.yaml")), sim(cfg, MPI_COMM_WORLD), hooks(cfg) {
+    hooks.attach(sim);
+  }
+  const cases::SlotSource& slot() const { return *hooks.slots()[0]; }
+  io::CaseConfig cfg;
+  engine::Simulation sim;
+  cases::StandardCaseHooks hooks;
+};
+
+// Steps to t_end; the largest overlap / R seen (sampled every 20 steps).
+double run_sampling_overlap(engine::Simulation& sim, double t_end) {
+  double worst = 0;
+  for (long k = 1; sim.time() < t_end; ++k) {
+    sim.step();
+    if (k % 20 == 0) worst = std::max(worst, sim.max_overlap_ratio());
+  }
+  return worst;
+}
+
 // Before the hold, the paper's
 // noise moved the last layer's grains 0.1-0.3 R sideways per layer time and blocked the next layer's
 // sites: 69.4 % delivered with the FCC sites alone, 83.7 % with positions tried around the blocked ones
@@ -271,17 +292,10 @@ sources:
 // get their noise on release) and square layers that wrap across the seam: 98.4 % (the rest is the
 // credit of the layer being filled).
 TEST(SlotSource, NoisyDenseStreamInAPeriodicSliceIsMostlyDelivered) {
-  const auto cfg = io::parse_case(kSlot3dNoisy, "slot3.yaml");
-  engine::Simulation sim(cfg, MPI_COMM_WORLD);
-  cases::StandardCaseHooks hooks(cfg);
-  hooks.attach(sim);
-  const auto& src = *hooks.slots()[0];
-  double worst_overlap = 0;
-  long k = 0;
-  while (sim.time() < 0.04) {
-    sim.step();
-    if (++k % 20 == 0) worst_overlap = std::max(worst_overlap, sim.max_overlap_ratio());
-  }
+  SlotCase c(kSlot3dNoisy);
+  auto& sim = c.sim;
+  const auto& src = c.slot();
+  const double worst_overlap = run_sampling_overlap(sim, 0.04);
   const double delivered = static_cast<double>(src.injected()) / src.expected(sim.time());
   if (sim.rank() == 0)
     std::printf("[slot 3-D, phi 0.6, 3 m/s + noise, periodic] t = %.4f s: injected %zu of %.1f (%.3f), worst overlap/R %.2e\n",
@@ -311,11 +325,9 @@ std::set<GlobalId> held_ids(engine::Simulation& sim) {
 // releases the held grains it presses instead of being rammed (overlaps stay those of the noisy
 // collisions, well under the 5 % R the fast presets allow at their largest impact).
 TEST(SlotSource, HeldLayersMoveRigidlyAndLeaveWithTheirNoise) {
-  const auto cfg = io::parse_case(kSlot3dNoisy, "slot3.yaml");
-  engine::Simulation sim(cfg, MPI_COMM_WORLD);
-  cases::StandardCaseHooks hooks(cfg);
-  hooks.attach(sim);
-  const auto& src = *hooks.slots()[0];
+  SlotCase c(kSlot3dNoisy);
+  auto& sim = c.sim;
+  const auto& src = c.slot();
   EXPECT_EQ(src.held_layers(), 2);
   std::map<GlobalId, Vec3> before;
   std::set<GlobalId> held_before;
@@ -363,17 +375,10 @@ TEST(SlotSource, HeldLayersMoveRigidlyAndLeaveWithTheirNoise) {
 TEST(SlotSource, AStoppedStreamReleasesTheHold) {
   auto y = std::string(kSlot3dNoisy) +
            "walls:\n  - {type: plane, material: sand, point: [0, 0.225, 0], normal: [0, 1, 0]}\n";
-  const auto cfg = io::parse_case(y, "slot3.yaml");
-  engine::Simulation sim(cfg, MPI_COMM_WORLD);
-  cases::StandardCaseHooks hooks(cfg);
-  hooks.attach(sim);
-  const auto& src = *hooks.slots()[0];
-  double worst_overlap = 0;
-  long k = 0;
-  while (sim.time() < 0.05) {
-    sim.step();
-    if (++k % 20 == 0) worst_overlap = std::max(worst_overlap, sim.max_overlap_ratio());
-  }
+  SlotCase c(y);
+  auto& sim = c.sim;
+  const auto& src = c.slot();
+  const double worst_overlap = run_sampling_overlap(sim, 0.05);
   const double delivered = static_cast<double>(src.injected()) / src.expected(sim.time());
   if (sim.rank() == 0)
     std::printf("[slot 3-D hold, floor 15 mm below] t = %.3f s: delivered %.3f, early releases %ld, held %zu, worst overlap/R %.2e\n",
