@@ -314,11 +314,13 @@ def cases_3d():
         v_max = v + math.sqrt(2 * G * g["H"]) + 1.0
         E = fast_youngs_modulus(R, 2100.0, v_max, dimension=3)
         W = W3D * (R / R_paper) ** 2
+        # Snapshots every ~0.01 s, for the flow pictures at t2, t4, t6 (plot_shot.py takes the nearest).
+        snapshot_every = round(0.01 / time_step_estimate(R, 2100.0, float(f"{E:.3g}"), v_max))
         txt = case_text(f"chamber_3d_fast_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, FAST preset (R = 2.5 mm, E = {E:.3g} Pa, D = {D * 1e3:g} mm)",
                         1.0, R, float(f"{E:.3g}"), W, 0.5, t8, p, t8 + 0.15,
                         [f"FAST: E sized for a 5 % sphere-sphere overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
                          f"W_pp = 0.3 (R / 1 mm)^2 = {W:.4g} J/m^2 (Table 3's 3-D W at the paper's R, Bond-number scaling); density 2100 (Table 2, 3-D)."],
-                        v_max=v_max, thermo_every=20000, depth=D, phi_in=PHI_IN_3D)
+                        v_max=v_max, thermo_every=20000, depth=D, phi_in=PHI_IN_3D, snapshot_every=snapshot_every)
         written.append((f"chamber_3d_fast_{p}.yaml", txt))
         # Headline: the paper's material (Tables 2-3, R = 1 mm, E = 17 GPa) in a slice deep enough for > 1e6 spheres.
         R = R_paper

@@ -20,6 +20,7 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
     pile3d_small   the same on the small slice (R = 2 mm, W Bond-scaled to 1.2 J/m^2)
     pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
     chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
+    chamber3d      the same in the 3-D periodic slice (~50k spheres when full, ~1-1.5 h each on 2 cores)
     *_seeds        inlet-noise ensembles (sources.0.seed = 1..N) of chamber_2d_mini, the default case, the small
                    2-D pile and the fast 2.0 bar shot: collect adds the mean and sd over the seeds; the *_E17G_seeds
                    twins use the paper's E = 17 GPa (fast vs paper E at the same R, W and seeds)
@@ -64,12 +65,10 @@ def studies():
                           for mr in (0.2, 0.3, 0.4)])
     s["pile2d_limit"] = ("cases/sand_pile/sand_pile_2d_fast.yaml",
                          [(lf, {"limit_force": lf}, [f"contact.limit_force={lf}"]) for lf in ("repulsive", "hertz", "net", "hertz_pulloff")])
-    ch = []
-    for p in ("2.0bar", "2.5bar", "3.0bar"):
-        for mu in (0.5, 0.75):
-            ch.append((f"{p}_mus{mu}", {"pressure": p, "mu_s": mu, "case": f"cases/disamatic/chamber_2d_fast_{p}.yaml"},
-                       [f"interactions.0.friction={mu}"]))
-    s["chamber2d"] = (None, ch)
+    for dim in ("2d", "3d"):
+        s[f"chamber{dim}"] = (None, [(f"{p}_mus{mu}", {"pressure": p, "mu_s": mu, "case": f"cases/disamatic/chamber_{dim}_fast_{p}.yaml"},
+                                      [f"interactions.0.friction={mu}"])
+                                     for p in ("2.0bar", "2.5bar", "3.0bar") for mu in (0.5, 0.75)])
     # Inlet-noise ensembles: the same case with seeds 1..N of its source (the spread of every observable).
     # The *_E17G_ twins run the same case with the paper's E = 17 GPa (Table 2): what the fast preset's reduced E
     # alone changes, at the same R, W and seeds.
