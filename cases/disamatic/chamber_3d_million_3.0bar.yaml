@@ -8,10 +8,10 @@
 # D > N (4/3 pi R^3) / (phi_bed A) = 32.81 mm (A = 0.2364 m^2, phi_bed = 0.54); D = 35 mm (5 % margin,
 # whole mm) holds 1.067e+06 spheres when full.
 # COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling
-# to t8, then full), r = particle-steps / s / core (6.2e+06 measured on the million segment, cases/README.md; the
+# to t8, then full), r = particle-steps / s / core (2.6e+06 measured on the 3-D fast 2.0 bar shot, cases/README.md; the
 # dilute jet is cheaper, load imbalance dearer). Here: N_full = 1.067e+06, t_end = 0.79 s, dt ~ 1.47e-07 s
-# (`sandshot check` prints the engine's), 5.38e+06 steps, N_avg = 6.35e+05 -> ~153 core-hours
-# (~2 h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).
+# (`sandshot check` prints the engine's), 5.38e+06 steps, N_avg = 6.35e+05 -> ~365 core-hours
+# (~6 h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).
 # Checkpoints every 30 wall-clock minutes (keep 3); run it as a restart chain, e.g.
 # jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_3.0bar.yaml --jobs 4 --nodes 1
 # --ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest.

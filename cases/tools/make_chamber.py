@@ -265,7 +265,8 @@ DEPTH_FAST_3D = 0.025     # m: fast preset, R = 2.5 mm -> 5 diameters
 DEPTH_MINI_3D = 0.020     # m: quarter-scale mini, R = 2 mm -> 5 diameters
 MILLION_N = 1.0e6         # the headline slice holds more than this many R = 1 mm spheres when full
 MILLION_CKPT_MIN = 30     # checkpoint every this many wall-clock minutes
-RATE_PER_CORE = 6.2e6     # particle-steps / s / core: the million segment (cases/README.md), as cases/tools/cost_table.py RATE_3D
+RATE_PER_CORE = 2.6e6     # particle-steps / s / core: the 3-D fast 2.0 bar shot (session 8, cases/README.md), as
+                          # cases/tools/cost_table.py RATE_3D (the million segment's lattice ran at 6.2e6: a shot is dearer)
 
 
 def mean_particles_of_shot(n_full, t8, end):
@@ -340,7 +341,7 @@ def cases_3d():
                          f"D > N (4/3 pi R^3) / (phi_bed A) = {d_min * 1e3:.2f} mm (A = {A:.4g} m^2, phi_bed = {PHI_BED_3D}); D = {D * 1e3:g} mm (5 % margin,",
                          f"whole mm) holds {n_full:.4g} spheres when full.",
                          "COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling",
-                         f"to t8, then full), r = particle-steps / s / core ({RATE_PER_CORE:.2g} measured on the million segment, cases/README.md; the",
+                         f"to t8, then full), r = particle-steps / s / core ({RATE_PER_CORE:.2g} measured on the 3-D fast 2.0 bar shot, cases/README.md; the",
                          f"dilute jet is cheaper, load imbalance dearer). Here: N_full = {n_full:.4g}, t_end = {end:.3g} s, dt ~ {dt:.3g} s",
                          f"(`sandshot check` prints the engine's), {steps:.3g} steps, N_avg = {n_avg:.3g} -> ~{core_h:.0f} core-hours",
                          f"(~{core_h / 64:.0f} h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).",
