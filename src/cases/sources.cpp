@@ -236,7 +236,20 @@ void LineSource::round(engine::Simulation& sim) {
 
 namespace {
 constexpr double kSqrt3 = 1.7320508075688772;
+
+// Every rank's entries of `mine`, in rank order, on every rank.
+template <class T>
+std::vector<T> gathered_on_all(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
+  int count = static_cast<int>(mine.size()), ranks = 1;
+  MPI_Comm_size(comm, &ranks);
+  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
+  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+  for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
+  std::vector<T> all(static_cast<std::size_t>(displs.back() + counts.back()));
+  MPI_Allgatherv(mine.data(), count, type, all.data(), counts.data(), displs.data(), type, comm);
+  return all;
 }
+}  // namespace
 
 SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_config) : c_(std::move(config)) {
   material_ = case_config.material_index(c_.material);
@@ -497,13 +510,7 @@ SlotSource::LayerNeighbours SlotSource::near_layer(engine::Simulation& sim, cons
     if (std::abs(off) >= reach || s < -reach || s > width_ + reach) continue;
     mine.insert(mine.end(), {s, off, p.radius[i]});
   }
-  int count = static_cast<int>(mine.size()), ranks = 1;
-  MPI_Comm_size(sim.comm(), &ranks);
-  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
-  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.comm());
-  for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
-  std::vector<double> all(static_cast<std::size_t>(displs.back() + counts.back()));
-  MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, sim.comm());
+  const std::vector<double> all = gathered_on_all(mine, MPI_DOUBLE, sim.comm());
   LayerNeighbours n;
   n.cell = 2 * R;  // reach r + r_j <= 2 R_L: a candidate's neighbours lie in its cell and the next ones
   n.s0 = -2 * R;
@@ -583,40 +590,40 @@ void SlotSource::hold_stream(engine::Simulation& sim) {
   if (held_.empty()) return;
   auto& p = sim.particles();
   const Vec3 g = sim.config().gravity;
-  std::vector<GlobalId> mine;  // held grains a contact force pushes: the stream ahead has stopped
+  struct Local {
+    std::size_t i;
+    HeldLayer* layer;
+    std::size_t k;
+  };
+  std::vector<Local> held_here, pushed;  // held grains on this rank; those a contact force pushes
   for (std::size_t i = 0; i < p.n_local; ++i) {
-    const auto* h = find_held(held_, p.gid[i]);
-    if (h && !h->released[static_cast<std::size_t>(p.gid[i] - h->first)] &&
-        (p.force[i] - p.mass[i] * g).norm() > release_force_)
-      mine.push_back(p.gid[i]);
+    HeldLayer* h = find_held(held_, p.gid[i]);
+    if (!h) continue;
+    const auto k = static_cast<std::size_t>(p.gid[i] - h->first);
+    if (h->released[k]) continue;
+    ((p.force[i] - p.mass[i] * g).norm() > release_force_ ? pushed : held_here).push_back({i, h, k});
   }
-  int count = static_cast<int>(mine.size()), total = 0, ranks = 1;
+  // The stream ahead has stopped: release the pushed ones, and tell every rank (a grain that
+  // migrates must stay released).
+  int count = static_cast<int>(pushed.size()), total = 0;
   MPI_Allreduce(&count, &total, 1, MPI_INT, MPI_SUM, sim.comm());
-  if (total > 0) {  // every rank marks them, so that a grain that migrates stays released
-    MPI_Comm_size(sim.comm(), &ranks);
-    std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
-    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.comm());
-    for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
-    std::vector<GlobalId> all(static_cast<std::size_t>(total));
-    MPI_Allgatherv(mine.data(), count, MPI_INT64_T, all.data(), counts.data(), displs.data(), MPI_INT64_T, sim.comm());
-    for (GlobalId id : all) find_held(held_, id)->released[static_cast<std::size_t>(id - find_held(held_, id)->first)] = 1;
+  if (total > 0) {
+    std::vector<GlobalId> mine;
+    for (const auto& l : pushed) mine.push_back(p.gid[l.i]);
+    for (GlobalId id : gathered_on_all(mine, MPI_INT64_T, sim.comm())) {
+      HeldLayer* h = find_held(held_, id);
+      h->released[static_cast<std::size_t>(id - h->first)] = 1;
+    }
     early_releases_ += total;
   }
   const double u = speed_at(c_.speed, std::min(sim.time(), c_.end));
-  std::sort(mine.begin(), mine.end());
-  for (std::size_t i = 0; i < p.n_local; ++i) {
-    const auto* h = find_held(held_, p.gid[i]);
-    if (!h) continue;
-    const auto k = static_cast<std::size_t>(p.gid[i] - h->first);
-    if (std::binary_search(mine.begin(), mine.end(), p.gid[i])) {
-      p.v[i] = u * h->profile[k] * c_.direction + h->noise[k];  // its force acts from the next kick on
-    } else if (!h->released[k]) {
-      // Rigid at U(t): with no force the next half kick leaves v, and every held grain drifts alike.
-      p.v[i] = u * c_.direction;
-      p.omega[i] = Vec3::Zero();
-      p.force[i] = Vec3::Zero();
-      p.torque[i] = Vec3::Zero();
-    }
+  for (const auto& l : pushed) p.v[l.i] = u * l.layer->profile[l.k] * c_.direction + l.layer->noise[l.k];  // its force acts from the next kick on
+  for (const auto& l : held_here) {
+    // Rigid at U(t): with no force the next half kick leaves v, and every held grain drifts alike.
+    p.v[l.i] = u * c_.direction;
+    p.omega[l.i] = Vec3::Zero();
+    p.force[l.i] = Vec3::Zero();
+    p.torque[l.i] = Vec3::Zero();
   }
 }
 

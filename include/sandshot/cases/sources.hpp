@@ -113,7 +113,8 @@ class SlotSource {
   long early_releases() const { return early_releases_; }  // held grains released by a contact force
 
  private:
-  // Place up to the credit at free points of row k (retry: a finer set of points at the slot).
+  // Place up to the credit at free points of row k (retry: 2-D a finer set of points at the slot, 3-D
+  // the layer's own sites again).
   // Returns true when fewer points were free than the credit asked for.
   bool place_row(engine::Simulation& sim, long k, double advance, bool retry);
   std::vector<Vec3> retry_points(long k) const;
