@@ -1,4 +1,5 @@
 #include <sandshot/cases/sources.hpp>
+#include <sandshot/parallel/allgather.hpp>
 
 #include <mpi.h>
 
@@ -237,18 +238,6 @@ void LineSource::round(engine::Simulation& sim) {
 namespace {
 constexpr double kSqrt3 = 1.7320508075688772;
 
-// Every rank's entries of `mine`, in rank order, on every rank.
-template <class T>
-std::vector<T> gathered_on_all(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
-  int count = static_cast<int>(mine.size()), ranks = 1;
-  MPI_Comm_size(comm, &ranks);
-  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
-  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
-  for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
-  std::vector<T> all(static_cast<std::size_t>(displs.back() + counts.back()));
-  MPI_Allgatherv(mine.data(), count, type, all.data(), counts.data(), displs.data(), type, comm);
-  return all;
-}
 }  // namespace
 
 SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_config) : c_(std::move(config)) {
@@ -510,7 +499,7 @@ SlotSource::LayerNeighbours SlotSource::near_layer(engine::Simulation& sim, cons
     if (std::abs(off) >= reach || s < -reach || s > width_ + reach) continue;
     mine.insert(mine.end(), {s, off, p.radius[i]});
   }
-  const std::vector<double> all = gathered_on_all(mine, MPI_DOUBLE, sim.comm());
+  const std::vector<double> all = parallel::all_gathered(mine, sim.comm());
   LayerNeighbours n;
   n.cell = 2 * R;  // reach r + r_j <= 2 R_L: a candidate's neighbours lie in its cell and the next ones
   n.s0 = -2 * R;
@@ -610,7 +599,7 @@ void SlotSource::hold_stream(engine::Simulation& sim) {
   if (total > 0) {
     std::vector<GlobalId> mine;
     for (const auto& l : pushed) mine.push_back(p.gid[l.i]);
-    for (GlobalId id : gathered_on_all(mine, MPI_INT64_T, sim.comm())) {
+    for (GlobalId id : parallel::all_gathered(mine, sim.comm())) {
       HeldLayer* h = find_held(held_, id);
       h->released[static_cast<std::size_t>(id - h->first)] = 1;
     }

@@ -1,6 +1,7 @@
 #include <sandshot/effects/air_drag.hpp>
 #include <sandshot/effects/darcy.hpp>
 #include <sandshot/engine/simulation.hpp>
+#include <sandshot/parallel/allgather.hpp>
 #include <sandshot/parallel/partition.hpp>
 
 #include <algorithm>
@@ -680,12 +681,7 @@ std::vector<ParticleState> Simulation::gather() const {
   std::vector<ParticleState> mine(p_.n_local);
   for (std::size_t i = 0; i < p_.n_local; ++i)
     mine[i] = {p_.gid[i], p_.x[i], p_.v[i], p_.omega[i], p_.force[i], p_.torque[i], p_.radius[i], p_.mass[i], p_.material[i]};
-  const int bytes = static_cast<int>(mine.size() * sizeof(ParticleState));
-  std::vector<int> counts(static_cast<std::size_t>(nranks_)), displs(static_cast<std::size_t>(nranks_) + 1, 0);
-  MPI_Allgather(&bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_);
-  for (int r = 0; r < nranks_; ++r) displs[r + 1] = displs[r] + counts[r];
-  std::vector<ParticleState> all(static_cast<std::size_t>(displs[nranks_]) / sizeof(ParticleState));
-  MPI_Allgatherv(mine.data(), bytes, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, comm_);
+  auto all = parallel::all_gathered(mine, comm_);
   std::sort(all.begin(), all.end(), [](const ParticleState& a, const ParticleState& b) { return a.id < b.id; });
   return all;
 }

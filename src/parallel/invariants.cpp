@@ -1,4 +1,5 @@
 #include <sandshot/engine/simulation.hpp>
+#include <sandshot/parallel/allgather.hpp>
 #include <sandshot/parallel/invariants.hpp>
 
 #include <mpi.h>
@@ -17,21 +18,6 @@ namespace sandshot::parallel {
 namespace {
 
 constexpr int kMaxListed = 8;  // violations spelt out in a message
-
-// Allgatherv of trivially copyable records (as bytes), in rank order.
-template <class T>
-std::vector<T> allgather(const std::vector<T>& mine, MPI_Comm comm) {
-  int nranks = 1;
-  MPI_Comm_size(comm, &nranks);
-  const auto n = static_cast<std::size_t>(nranks);
-  const int bytes = static_cast<int>(mine.size() * sizeof(T));
-  std::vector<int> counts(n), displs(n + 1, 0);
-  MPI_Allgather(&bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
-  for (std::size_t r = 0; r < n; ++r) displs[r + 1] = displs[r] + counts[r];
-  std::vector<T> all(static_cast<std::size_t>(displs[n]) / sizeof(T));
-  MPI_Allgatherv(mine.data(), bytes, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, comm);
-  return all;
-}
 
 bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(a.data(), b.data(), 3 * sizeof(double)) == 0; }
 bool same_bits(const contact::ContactHistory& a, const contact::ContactHistory& b) {
@@ -55,7 +41,7 @@ void finish(InvariantReport& rep, std::size_t checked_here, const std::vector<st
   std::string text;
   for (std::size_t k = 0; k < found.size() && k < static_cast<std::size_t>(kMaxListed); ++k) text += "\n  " + found[k];
   std::vector<char> bytes(text.begin(), text.end());
-  const auto all = allgather(bytes, comm);
+  const auto all = all_gathered(bytes, comm);
   std::string joined(all.begin(), all.end());
   std::ostringstream msg;
   msg << rep.name << ": " << rep.violations << " violation(s) in " << rep.checked << " checked";
@@ -93,7 +79,7 @@ InvariantReport check_particles_conserved(const engine::Simulation& sim, std::si
   rep.name = "particles conserved";
   const auto& p = sim.particles();
   std::vector<GlobalId> mine(p.gid.begin(), p.gid.begin() + static_cast<std::ptrdiff_t>(p.n_local));
-  const auto all = allgather(mine, sim.comm());
+  const auto all = all_gathered(mine, sim.comm());
   std::vector<std::string> found;
   // Every rank sees the same gathered list; rank 0 alone reports, so each violation counts once.
   if (sim.rank() == 0) {
@@ -139,7 +125,7 @@ InvariantReport check_ghost_owners(const engine::Simulation& sim) {
     r.mass = p.mass[i];
     r.inertia = p.inertia[i];
   }
-  auto owners = allgather(mine, sim.comm());
+  auto owners = all_gathered(mine, sim.comm());
   std::sort(owners.begin(), owners.end(), [](const OwnerRecord& a, const OwnerRecord& b) {
     return a.id != b.id ? a.id < b.id : a.rank < b.rank;
   });
@@ -234,7 +220,7 @@ InvariantReport check_history_symmetry(const engine::Simulation& sim) {
         }
         mine.push_back(r);
       }
-  auto all = allgather(mine, sim.comm());
+  auto all = all_gathered(mine, sim.comm());
   std::size_t checked = 0;
   if (sim.rank() == 0) {  // every rank holds the same records; rank 0 reports
     std::sort(all.begin(), all.end(), [](const PairRecord& x, const PairRecord& y) {
