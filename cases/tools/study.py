@@ -111,11 +111,14 @@ def run_point(bin_, case, out, sets, ranks):
 
 
 def load(out):
-    p = os.path.join(out, "observables.json")
-    if not os.path.exists(p):
-        return None
-    with open(p) as f:
-        return json.load(f)
+    """A point's observables and whether its run finished: observables.json, else the observables_partial.json
+    of a run stopped by a signal (its events so far; "time" says how far it got), else (None, False)."""
+    for name, finished in (("observables.json", True), ("observables_partial.json", False)):
+        p = os.path.join(out, name)
+        if os.path.exists(p):
+            with open(p) as f:
+                return json.load(f), finished
+    return None, False
 
 
 def value(obs, name):
@@ -126,8 +129,10 @@ def value(obs, name):
 def collect(name, default_case, points, base):
     rows = []
     for pname, params, sets in points:
-        obs = load(os.path.join(base, name, pname))
+        obs, finished = load(os.path.join(base, name, pname))
         row = {"point": pname, **{k: v for k, v in params.items() if k != "case"}}
+        # How far the point's run got: its end time, or "to T s" for one stopped before the end.
+        row["run"] = "–" if obs is None else ("finished" if finished else f"to {value(obs, 'time'):.3f} s")
         if name.startswith("pile"):
             row["h_p_mm"] = 1000 * value(obs, "h_p")
             # pile_arched: the discharge stopped before the box was full; runs from before the flag
@@ -199,12 +204,19 @@ def plot(name, rows, png):
         ax.axhline(1000 * MEASURED_HP[0], color="k")
         ax.set_ylabel("h_p (mm)")
     else:
+        # One colour per pressure (its measured t8 a star of that colour), solid μ_s 0.50, dashed 0.75;
+        # a point stopped before its end is drawn as far as its events went.
+        colour = {"2.0bar": "tab:blue", "2.5bar": "tab:orange", "3.0bar": "tab:green"}
         for r in rows:
+            if r["run"] == "–":
+                continue
             ts = [r[f"t{k}"] for k in range(1, 9)]
-            ax.plot(range(1, 9), ts, "o-", label=f"{r['pressure']}, μ_s {r['mu_s']}")
+            partial = "" if r["run"] == "finished" else f" ({r['run']})"
+            ax.plot(range(1, 9), ts, "o-" if r["mu_s"] == 0.5 else "s--", color=colour.get(r["pressure"], "k"),
+                    mfc="none" if r["mu_s"] != 0.5 else None, label=f"{r['pressure']}, μ_s {r['mu_s']}{partial}")
         for p, t8 in MEASURED_T8.items():
-            ax.plot([8], [t8], "k*", ms=10)
-        ax.plot([], [], "k*", label="measured t8")
+            ax.plot([8.15], [t8], "*", color=colour[p], mec="k", ms=11)
+        ax.plot([], [], "k*", label="measured t8 (star per pressure)")
         ax.set_xlabel("filling time index k (t_k)")
         ax.set_ylabel("t_k (s)")
     ax.set_title(name)

@@ -100,8 +100,10 @@ int main(int argc, char** argv) {
       opt.restart = restart;
       const auto summary = sandshot::engine::run_case(config, opt, MPI_COMM_WORLD);
       if (summary.interrupted && rank == 0)
-        std::fprintf(stderr, "sandshot: stopped by signal after writing checkpoint %s; continue with --restart latest\n",
-                     summary.last_checkpoint.c_str());
+        std::fprintf(stderr,
+                     "sandshot: stopped by signal after writing checkpoint %s (observables so far: %s/observables_partial.json); "
+                     "continue with --restart latest\n",
+                     summary.last_checkpoint.c_str(), out_dir.c_str());
     } else if (*check) {
       const auto config = sandshot::io::load_case(case_file, parse_overrides(sets));
       const std::string text = sandshot::engine::describe_case(config, MPI_COMM_WORLD);

@@ -256,18 +256,23 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
                  std::to_string(summary.lost) + ", removed by sinks " + std::to_string(summary.removed) +
                  "; neighbour rebuilds " + std::to_string(sim.rebuilds()) + ", load rebalances " +
                  std::to_string(sim.rebalances()));
-  if (summary.interrupted) return summary;  // no final.h5 / observables.json for an unfinished run
-  if (out.final_state) io::write_particles_h5(options.out_dir + "/final.h5", sim.particles(), sim.time(), sim.step_count(), comm);
+  // An unfinished run leaves no final.h5, and its probes' values so far go to observables_partial.json
+  // (the same schema; "time" says when), so that observables.json always means a finished run.
+  const std::string partial_path = options.out_dir + "/observables_partial.json";
+  if (!summary.interrupted && out.final_state)
+    io::write_particles_h5(options.out_dir + "/final.h5", sim.particles(), sim.time(), sim.step_count(), comm);
   const double ke = sim.kinetic_energy();
   const std::string case_json = case_hooks->observables_json(sim);
   if (rank == 0) {
-    std::ofstream obs(options.out_dir + "/observables.json");
+    std::ofstream obs(summary.interrupted ? partial_path : options.out_dir + "/observables.json");
     obs.precision(17);
     obs << "{\n  \"particles\": {\"value\": " << summary.particles << ", \"unit\": \"1\", \"std\": null},\n"
         << "  \"lost\": {\"value\": " << summary.lost << ", \"unit\": \"1\", \"std\": null},\n"
         << "  \"kinetic_energy\": {\"value\": " << ke << ", \"unit\": \"J\", \"std\": null},\n"
         << "  \"time\": {\"value\": " << sim.time() << ", \"unit\": \"s\", \"std\": null}"
         << (case_json.empty() ? "" : ",\n" + case_json) << "\n}\n";
+    obs.close();
+    if (!summary.interrupted) std::remove(partial_path.c_str());  // superseded by the finished run's
   }
   return summary;
 }

@@ -26,12 +26,22 @@ ckpt=$(ls "$work/out/checkpoints"/ckpt-*.h5 2>/dev/null | head -1)
 [ -n "$ckpt" ] || fail "no checkpoint written"
 [ -z "$(ls "$work/out/checkpoints"/*.tmp 2>/dev/null)" ] || fail "a .tmp file was left behind"
 step=$(basename "$ckpt" .h5); step=${step#ckpt-}
+# The probes' values so far: observables_partial.json at the checkpoint's time, and no observables.json (a finished run's).
+[ ! -e "$work/out/observables.json" ] || fail "an interrupted run wrote observables.json"
+/usr/bin/python3 - "$work/out/observables_partial.json" "$ckpt" <<'PY' || fail "observables_partial.json missing or not at the checkpoint's time"
+import json, sys, h5py
+obs = json.load(open(sys.argv[1]))
+t = h5py.File(sys.argv[2], "r")["state"].attrs["time"]
+assert obs["time"]["value"] == t and obs["particles"]["value"] > 0, (obs["time"], t)
+PY
 echo "checkpoint at step $step: $ckpt"
 # It verifies and continues (10 more steps, on 1 rank).
 mpirun -np 1 "$bin" run "$case_file" --out "$work/out" --quiet --restart latest \
   --set time.steps=$((step + 10)) >"$work/stdout2" 2>"$work/stderr2" || { cat "$work/stderr2"; fail "restart failed"; }
 grep -q "restarted from $ckpt at step $step" "$work/out/log.txt" || fail "log.txt does not report the restart"
 grep -q "for 10 steps" "$work/out/log.txt" || fail "the restart did not run the 10 remaining steps"
+[ -e "$work/out/observables.json" ] && [ ! -e "$work/out/observables_partial.json" ] ||
+  fail "the finished restart should leave observables.json and remove observables_partial.json"
 grep -q "stopped by signal 10" "$work/out/log.txt" || fail "the restart overwrote the first run's lines in log.txt (it must append)"
 [ "$(grep -c "^sandshot .* rank(s)" "$work/out/log.txt")" -eq 2 ] || fail "log.txt should hold two banner lines (the run and its restart)"
 echo "PASS"
