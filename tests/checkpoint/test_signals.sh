@@ -40,8 +40,8 @@ mpirun -np 1 "$bin" run "$case_file" --out "$work/out" --quiet --restart latest 
   --set time.steps=$((step + 10)) >"$work/stdout2" 2>"$work/stderr2" || { cat "$work/stderr2"; fail "restart failed"; }
 grep -q "restarted from $ckpt at step $step" "$work/out/log.txt" || fail "log.txt does not report the restart"
 grep -q "for 10 steps" "$work/out/log.txt" || fail "the restart did not run the 10 remaining steps"
-[ -e "$work/out/observables.json" ] && [ ! -e "$work/out/observables_partial.json" ] ||
-  fail "the finished restart should leave observables.json and remove observables_partial.json"
+[ -e "$work/out/observables.json" ] || fail "the finished restart left no observables.json"
+[ ! -e "$work/out/observables_partial.json" ] || fail "the finished restart left observables_partial.json behind"
 grep -q "stopped by signal 10" "$work/out/log.txt" || fail "the restart overwrote the first run's lines in log.txt (it must append)"
 [ "$(grep -c "^sandshot .* rank(s)" "$work/out/log.txt")" -eq 2 ] || fail "log.txt should hold two banner lines (the run and its restart)"
 echo "PASS"
