@@ -87,11 +87,14 @@ def case_of(default_case, params):
     return os.path.join(ROOT, params.get("case", default_case))
 
 
-def run_point(bin_, case, out, sets, ranks):
+def run_point(bin_, case, out, sets, ranks, side_by_side):
     if os.path.exists(os.path.join(out, "observables.json")):
         return out, "done before", 0.0
     os.makedirs(out, exist_ok=True)
-    cmd = ["mpirun", "-np", str(ranks), "--oversubscribe", bin_, "run", case, "--out", out, "--quiet"]
+    # Each mpirun binds its ranks from core 0 on, unaware of the others: two 1-rank jobs side by side
+    # would share core 0 and leave core 1 idle (seen 2026-12-14). Unbound, the kernel spreads them.
+    binding = ["--bind-to", "none"] if side_by_side else []
+    cmd = ["mpirun", "-np", str(ranks), "--oversubscribe", *binding, bin_, "run", case, "--out", out, "--quiet"]
     for s in sets:
         cmd += ["--set", s]
     ckpt_dir = os.path.join(out, "checkpoints")
@@ -259,7 +262,8 @@ def main():
         chosen = [pt for pt in points if pt[0] in wanted]
     if a.action == "run":
         with ThreadPoolExecutor(max_workers=a.jobs) as ex:
-            futs = [ex.submit(run_point, a.bin, case_of(default_case, p), os.path.join(base, a.study, n), s + a.set, a.ranks)
+            futs = [ex.submit(run_point, a.bin, case_of(default_case, p), os.path.join(base, a.study, n), s + a.set, a.ranks,
+                              a.jobs > 1)
                     for n, p, s in chosen]
             for f in futs:
                 out, status, secs = f.result()
