@@ -164,6 +164,13 @@ add_test(NAME jobscripts_restart_chain
 set_tests_properties(jobscripts_restart_chain PROPERTIES LABELS checkpoint TIMEOUT 120
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
+# cases/tools/study.py with a stand-in for sandshot (tests/scripts/test_study.sh): unbound side-by-side
+# points, resume, a failed point, partial observables, an empty study.
+add_test(NAME study_tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_study.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/study_tool)
+set_tests_properties(study_tool PROPERTIES LABELS unit TIMEOUT 120
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
 # The small DISAMATIC chamber (cases/disamatic/chamber_2d_mini.yaml) on 2 ranks: geometry, particle
 # accounting, the order of t1..t8, and the filling times against the stored ensemble reference.
 add_test(NAME cases_chamber_mini

@@ -149,6 +149,9 @@ def collect(name, default_case, points, base):
                 row[f"t{k}"] = value(obs, f"t{k}")
                 row[f"t{k}_robust"] = value(obs, f"t{k}_robust")
         rows.append(row)
+    if all(r["run"] == "–" for r in rows):  # nothing to table or plot (matplotlib fails on all-NaN bars)
+        print(f"study {name}: no point has run yet under {os.path.join(base, name)}", file=sys.stderr)
+        return False
     os.makedirs(os.path.join(base, name), exist_ok=True)
     keys = list(rows[0].keys())
     if name.endswith("_seeds"):  # the ensemble's mean and sample sd over the seeds that ran (NaNs and arched piles left out)
@@ -171,6 +174,7 @@ def collect(name, default_case, points, base):
         f.write(md)
     print(md)
     plot(name, rows, os.path.join(base, name, f"{name}.png"))
+    return True
 
 
 def plot(name, rows, png):
@@ -182,13 +186,15 @@ def plot(name, rows, png):
     if name.endswith("_seeds") and name.startswith("pile"):
         ax.plot([r["seed"] for r in seeds], [r["h_p_mm"] for r in seeds], "ko")
         mean, sd = rows[-2]["h_p_mm"], rows[-1]["h_p_mm"]
-        ax.axhspan(mean - sd, mean + sd, color="0.85", label=f"mean ± sd = {mean:.1f} ± {sd:.1f} mm")
+        if not math.isnan(sd):  # one seed has no sd
+            ax.axhspan(mean - sd, mean + sd, color="0.85", label=f"mean ± sd = {mean:.1f} ± {sd:.1f} mm")
         ax.set_xlabel("inlet seed")
         ax.set_ylabel("h_p (mm)")
     elif name.endswith("_seeds"):
         for r in seeds:
             ax.plot(range(1, 9), [r[f"t{k}"] for k in range(1, 9)], "-", color="0.6", lw=0.8)
-        ax.errorbar(range(1, 9), [rows[-2][f"t{k}"] for k in range(1, 9)], yerr=[rows[-1][f"t{k}"] for k in range(1, 9)],
+        sd = [rows[-1][f"t{k}"] for k in range(1, 9)]
+        ax.errorbar(range(1, 9), [rows[-2][f"t{k}"] for k in range(1, 9)], yerr=[0.0 if math.isnan(v) else v for v in sd],
                     fmt="ko", capsize=3, label=f"mean ± sd over {len(seeds)} seeds")
         ax.set_xlabel("filling time index k (t_k)")
         ax.set_ylabel("t_k (s)")
@@ -265,12 +271,14 @@ def main():
             futs = [ex.submit(run_point, a.bin, case_of(default_case, p), os.path.join(base, a.study, n), s + a.set, a.ranks,
                               a.jobs > 1)
                     for n, p, s in chosen]
+            failed = 0
             for f in futs:
                 out, status, secs = f.result()
+                failed += status.startswith("FAILED")
                 print(f"study {a.study}: {os.path.basename(out)}: {status} ({secs:.0f} s)", flush=True)
-        collect(a.study, default_case, points, base)
+        return 0 if collect(a.study, default_case, points, base) and not failed else 1
     elif a.action == "collect":
-        collect(a.study, default_case, points, base)
+        return 0 if collect(a.study, default_case, points, base) else 1
     else:
         if not a.scheduler:
             ap.error("submit needs --scheduler slurm|pbs")
