@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <numeric>
 #include <stdexcept>
 
@@ -235,11 +236,6 @@ void LineSource::round(engine::Simulation& sim) {
 // ---------------------------------------------------------------------------------------------
 // SlotSource
 
-namespace {
-constexpr double kSqrt3 = 1.7320508075688772;
-
-}  // namespace
-
 SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_config) : c_(std::move(config)) {
   material_ = case_config.material_index(c_.material);
   dimension_ = case_config.dimension;
@@ -250,7 +246,7 @@ SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_confi
   mean_measure_ = dimension_ == 2 ? M_PI * radius_moment(c_.radius_distribution, c_.radius, 2)
                                   : 4.0 / 3.0 * M_PI * radius_moment(c_.radius_distribution, c_.radius, 3);
   r_lattice_ = c_.max_radius();
-  h_ = kSqrt3 * r_lattice_;  // 3-D: size_layers
+  h_ = std::numbers::sqrt3 * r_lattice_;  // 3-D: size_layers
   // A lattice of the largest radius holds E[r^2] / max^2 of the stream's area (57 % of the count
   // delivered for a lognormal sigma 0.3, max 2 x median, on chamber_2d_mini), and skipping blocked points
   // of a row packed with drawn radii favours small ones (E[r^2] delivered 0.82 median^2 against the
@@ -258,7 +254,7 @@ SlotSource::SlotSource(io::SourceConfig config, const io::CaseConfig& case_confi
   // hexagonal lattice of the mean radius.
   parked_ = dimension_ == 2 && c_.radius_distribution.kind != "none";
   if (parked_) {
-    h_ = kSqrt3 * radius_moment(c_.radius_distribution, c_.radius, 1);
+    h_ = std::numbers::sqrt3 * radius_moment(c_.radius_distribution, c_.radius, 1);
     profile_max_ = 0;
     for (int k = 0; k <= 1000; ++k) profile_max_ = std::max(profile_max_, profile_factor(c_, k / 1000.0));
   }
