@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # SIGUSR1 to a real `mpirun -np 2 sandshot run`: the run writes a checkpoint, exits 0 with a message,
-# and the checkpoint restarts. Usage: test_signals.sh SANDSHOT SOURCE_DIR WORK_DIR
+# is carried to a fresh out/ through the chain folder (cases/tools/carry.py save, out/ removed, restore),
+# and the checkpoint restarts there. Usage: test_signals.sh SANDSHOT SOURCE_DIR WORK_DIR
 set -u
 bin=$1 src=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
@@ -35,13 +36,30 @@ t = h5py.File(sys.argv[2], "r")["state"].attrs["time"]
 assert obs["time"]["value"] == t and obs["particles"]["value"] > 0, (obs["time"], t)
 PY
 echo "checkpoint at step $step: $ckpt"
+# Carried to "another machine" through the repository: a copy of the project's tree whose out/ holds the
+# run, `carry.py save`, out/ deleted, `carry.py restore` (cases/README.md, "Checkpoints and restarts").
+tree=$work/tree
+mkdir -p "$tree/cases/tools" "$tree/out" && cp "$src/cases/tools/carry.py" "$tree/cases/tools/" && cp -r "$work/out" "$tree/out/run"
+carry() { /usr/bin/python3 "$tree/cases/tools/carry.py" "$@" >>"$work/carry.log" 2>&1 || { cat "$work/carry.log"; fail "carry.py $*"; }; }
+carry save "$tree/out/run"
+rm -rf "$tree/out" "$work/out"
+carry restore
+run=$tree/out/run
+[ -e "$run/checkpoints/$(basename "$ckpt")" ] || fail "carry.py restore did not bring back $(basename "$ckpt")"
+carry restore
+grep -q "^kept run: out/ already holds step $step" "$work/carry.log" || fail "a second restore should keep out/'s checkpoint"
+ckpt=$run/checkpoints/$(basename "$ckpt")
 # It verifies and continues (10 more steps, on 1 rank).
-mpirun -np 1 "$bin" run "$case_file" --out "$work/out" --quiet --restart latest \
+mpirun -np 1 "$bin" run "$case_file" --out "$run" --quiet --restart latest \
   --set time.steps=$((step + 10)) >"$work/stdout2" 2>"$work/stderr2" || { cat "$work/stderr2"; fail "restart failed"; }
-grep -q "restarted from $ckpt at step $step" "$work/out/log.txt" || fail "log.txt does not report the restart"
-grep -q "for 10 steps" "$work/out/log.txt" || fail "the restart did not run the 10 remaining steps"
-[ -e "$work/out/observables.json" ] || fail "the finished restart left no observables.json"
-[ ! -e "$work/out/observables_partial.json" ] || fail "the finished restart left observables_partial.json behind"
-grep -q "stopped by signal 10" "$work/out/log.txt" || fail "the restart overwrote the first run's lines in log.txt (it must append)"
-[ "$(grep -c "^sandshot .* rank(s)" "$work/out/log.txt")" -eq 2 ] || fail "log.txt should hold two banner lines (the run and its restart)"
+grep -q "restarted from $ckpt at step $step" "$run/log.txt" || fail "log.txt does not report the restart"
+grep -q "for 10 steps" "$run/log.txt" || fail "the restart did not run the 10 remaining steps"
+[ -e "$run/observables.json" ] || fail "the finished restart left no observables.json"
+[ ! -e "$run/observables_partial.json" ] || fail "the finished restart left observables_partial.json behind"
+grep -q "stopped by signal 10" "$run/log.txt" || fail "the restart overwrote the first run's lines in log.txt (it must append)"
+[ "$(grep -c "^sandshot .* rank(s)" "$run/log.txt")" -eq 2 ] || fail "log.txt should hold two banner lines (the run and its restart)"
+# A finished run is not carried; drop removes its chain folder.
+if /usr/bin/python3 "$tree/cases/tools/carry.py" save "$run" >>"$work/carry.log" 2>&1; then fail "carry.py saved a finished run"; fi
+carry drop "$run"
+[ ! -e "$tree/cases/data/chains/run" ] || fail "carry.py drop left the chain folder"
 echo "PASS"
