@@ -20,7 +20,7 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
     pile3d_small   the same on the small slice (R = 2 mm, W Bond-scaled to 1.2 J/m^2)
     pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
     chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
-    chamber3d      the same in the 3-D periodic slice (~50k spheres when full, ~1-1.5 h each on 2 cores)
+    chamber3d      the same in the 3-D periodic slice (~46k spheres when full, ~2 h each on 1 core of a 2-vCPU VM)
     *_seeds        inlet-noise ensembles (sources.0.seed = 1..N) of chamber_2d_mini, the default case, the small
                    2-D pile and the fast 2.0 bar shot: collect adds the mean and sd over the seeds; the *_E17G_seeds
                    twins use the paper's E = 17 GPa (fast vs paper E at the same R, W and seeds)
