@@ -13,7 +13,7 @@ On the next machine `restore` copies it back into out/, and the run goes on with
     cases/tools/carry.py drop out/paper2d/chamber_2d_2.0bar   # a finished run: its carried state goes
 
 Only the newest checkpoint of a run is carried (an older one in the chain folder is removed), so the
-repository holds one state per unfinished run (~370 bytes per particle). A checkpoint is written
+repository holds one state per unfinished run (~280-370 bytes per particle: 2-D shot, 3-D bed). A checkpoint is written
 verified (.tmp, re-read, renamed); `save` reads only its step, time and particle count, and the restart
 checks its checksums and refuses a damaged or foreign file with a message.
 """
@@ -74,33 +74,39 @@ def save(run_dirs):
               f"{os.path.relpath(dest, ROOT)}")
 
 
+def carried_runs():
+    """The run folders under cases/data/chains that hold a checkpoint, sorted."""
+    found = glob.glob(os.path.join(CHAINS, "**", "checkpoints", "ckpt-*.h5"), recursive=True)
+    return sorted({os.path.dirname(os.path.dirname(c)) for c in found})
+
+
 def restore():
-    runs = sorted(os.path.dirname(os.path.dirname(c)) for c in glob.glob(os.path.join(CHAINS, "**", "checkpoints", "ckpt-*.h5"),
-                                                                          recursive=True))
+    runs = carried_runs()
     if not runs:
         print("carry.py: nothing carried in cases/data/chains")
     for carried in runs:
         rel = os.path.relpath(carried, CHAINS)
         run = os.path.join(OUT, rel)
         mine = checkpoints(carried)[-1]
+        step, t, n = state(mine)
         there = checkpoints(run)
-        if there and state(there[-1])[0] >= state(mine)[0]:
-            print(f"kept {rel}: out/ already holds step {state(there[-1])[0]} (carried: {state(mine)[0]})")
+        step_there = state(there[-1])[0] if there else -1
+        if step_there >= step:
+            print(f"kept {rel}: out/ already holds step {step_there} (carried: {step})")
             continue
         os.makedirs(os.path.join(run, "checkpoints"), exist_ok=True)
         shutil.copy2(mine, os.path.join(run, "checkpoints"))
         for name in COMPANIONS:
             if os.path.exists(os.path.join(carried, name)):
                 shutil.copy2(os.path.join(carried, name), run)
-        step, t, n = state(mine)
         print(f"restored {rel}: step {step}, t = {t:.4f} s, {n} particles (go on with --restart latest)")
 
 
 def listing():
-    for c in sorted(glob.glob(os.path.join(CHAINS, "**", "checkpoints", "ckpt-*.h5"), recursive=True)):
+    for carried in carried_runs():
+        c = checkpoints(carried)[-1]
         step, t, n = state(c)
-        rel = os.path.relpath(os.path.dirname(os.path.dirname(c)), CHAINS)
-        print(f"{rel}: step {step}, t = {t:.4f} s, {n} particles, {os.path.getsize(c)} bytes")
+        print(f"{os.path.relpath(carried, CHAINS)}: step {step}, t = {t:.4f} s, {n} particles, {os.path.getsize(c)} bytes")
 
 
 def drop(run_dirs):

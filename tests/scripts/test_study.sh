@@ -12,7 +12,7 @@ study=$src/cases/tools/study.py
 status=0
 fail() { echo "FAIL: $*"; status=1; }
 
-# The stand-in: `run CASE --out DIR ...`; records its CPU affinity; exits 3 when the --set says fail=1.
+# The stand-in: `run CASE --out DIR ...`; records its CPU affinity; exits 3 for inlet seed 2 (a failing point).
 fake=$work/fake_sandshot
 cat >"$fake" <<'EOF'
 #!/usr/bin/env bash
