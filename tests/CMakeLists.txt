@@ -216,19 +216,20 @@ add_test(NAME diagnose_withheld_long
                  --observables ${_diag_obs} --diagnose-args "--ensemble 6" --min-hit-rate 0.8 --min-detectable 1
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(diagnose_withheld_long PROPERTIES LABELS "diagnose;long" TIMEOUT 14400 ENVIRONMENT "${_ckpt_env}")
-# long: the same check on the 3-D test bed (chamber_3d_bed.yaml, cases/README.md "Diagnosis"): twenty
-# withheld cases over its five effects (four per effect), a null and an out-of-catalogue case; observables
+# long: the same check on the 3-D test bed (chamber_3d_bed.yaml, cases/README.md "Diagnosis"): twenty-five
+# withheld cases over its five effects (five per effect: with the held inlet the air-drag detection limit rose
+# 26 -> 37.5 m/s and twenty cases left only 3 detectable, session 11), a null and an out-of-catalogue case; observables
 # t1..t6 (robust) and the chamber's fill against time (the bed's shot is cut at 0.17 s), time noise 1 ms
 # (a 1000 fps camera: the bed's times are a quarter of the full chamber's); out of catalogue: the inlet
 # 13 % slower than the reconstruction (3 -> 2.6 m/s; the particle friction 0.5 -> 0.2 of the 2-D check and
-# the measured packing 0.52 are below this bed's noise, cases/README.md). ~1.5 h on 2 cores from scratch;
-# measured 2026-12-13 (session 7): hit rate 0.95, 4 detectable, all named right (cases/README.md).
+# the measured packing 0.52 are below this bed's noise, cases/README.md). ~1.2 h on 2 cores from scratch;
+# measured 2026-12-21 (session 11, held inlet): hit rate 0.96, 4 detectable, all named right (cases/README.md).
 set(_bed_slow_inlet "sources.0.speed={times: [0, 0.041667, 0.082292, 0.12292], values: [2.6, 2.6, 2.6, 2.6]}")
 add_test(NAME diagnose_withheld_bed_long
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/diagnose/withheld.py --bin $<TARGET_FILE:sandshot>
                  --case ${PROJECT_SOURCE_DIR}/cases/disamatic/chamber_3d_bed.yaml
                  --catalogue ${PROJECT_SOURCE_DIR}/cases/disamatic/effects_3d_bed.yaml --work diagnose_withheld_bed_long
-                 --cases 20 --seed 7 --null --out-of-catalogue "${_bed_slow_inlet}"
+                 --cases 25 --seed 7 --null --out-of-catalogue "${_bed_slow_inlet}"
                  --observables "t1_robust,t2_robust,t3_robust,t4_robust,t5_robust,t6_robust,fill_chamber"
                  --noise "s=0.001,m=0.002,1=0.02" --diagnose-args "--ensemble 6" --min-hit-rate 0.8 --min-detectable 4
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Carry unfinished runs from one machine to the next through the repository.
 
 A run longer than a sitting (the paper-preset 2-D shot, the 3-D pile points) goes on as a restart chain,
