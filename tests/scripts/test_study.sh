@@ -2,7 +2,8 @@
 # ctest `study_tool` (label unit): cases/tools/study.py run and collect with a stand-in for sandshot (it
 # writes made-up observables, so no simulation runs): side-by-side points start unbound (two 1-rank
 # mpiruns were both bound to core 0 before), a second run skips finished points, a failed point fails
-# the command, collect tables a point stopped by a signal as "to T s", and an empty study is refused.
+# the command, collect tables a point stopped by a signal as "to T s", an empty study is refused, and the
+# tools the READMEs call by path are executable.
 # Usage: test_study.sh SOURCE_DIR [WORK_DIR]
 set -euo pipefail
 src=${1:?usage: test_study.sh SOURCE_DIR [WORK_DIR]}
@@ -11,6 +12,13 @@ rm -rf "$work" && mkdir -p "$work"
 study=$src/cases/tools/study.py
 status=0
 fail() { echo "FAIL: $*"; status=1; }
+
+# The READMEs call the tools by path (`cases/tools/study.py run ...`): each must be executable (study.py and
+# carry.py were not until session 11: "Permission denied").
+for tool in "$src"/cases/tools/*.py; do
+  [ -x "$tool" ] || fail "${tool#"$src"/} is not executable"
+done
+"$study" list >/dev/null 2>&1 || fail "study.py list, called by its path, failed"
 
 # The stand-in: `run CASE --out DIR ...`; records its CPU affinity; exits 3 for inlet seed 2 (a failing point).
 fake=$work/fake_sandshot
