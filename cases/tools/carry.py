@@ -3,7 +3,8 @@
 
 A run longer than a sitting (the paper-preset 2-D shot, the 3-D pile points) goes on as a restart chain,
 but out/ stays on the machine it ran on. `save` copies each run's newest checkpoint, with its log.txt,
-study.log and observables_partial.json, into cases/data/chains/, which mirrors out/; commit that folder.
+study.log and observables_partial.json, into cases/data/chains/, which mirrors out/; commit that folder
+(the three text files with this machine's paths made relative to the tree, or cut to their last name).
 On the next machine `restore` copies it back into out/, and the run goes on with `--restart latest`
 (study.py does that by itself for a point that has checkpoints).
 
@@ -69,9 +70,19 @@ def save(run_dirs):
         for name in COMPANIONS:
             src = os.path.join(run, name)
             if os.path.exists(src):
-                shutil.copy2(src, dest)
+                with open(src) as f:
+                    text = f.read()
+                with open(os.path.join(dest, name), "w") as f:
+                    f.write(portable(text))
         print(f"saved {rel}: step {step}, t = {t:.4f} s, {n} particles, {os.path.getsize(newest)} bytes -> "
               f"{os.path.relpath(dest, ROOT)}")
+
+
+def portable(text):
+    """The text with no path of this machine (the repository is committed): paths in the tree become relative
+    to its root, and any other absolute path keeps only its last name (".../sandshot")."""
+    text = text.replace(ROOT + os.sep, "")
+    return re.sub(r"(?<![\w.~-])/(?:[^\s/'\"]+/)+([^\s/'\"]+)", r".../\1", text)
 
 
 def carried_runs():

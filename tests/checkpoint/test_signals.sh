@@ -42,6 +42,9 @@ tree=$work/tree
 mkdir -p "$tree/cases/tools" "$tree/out" && cp "$src/cases/tools/carry.py" "$tree/cases/tools/" && cp -r "$work/out" "$tree/out/run"
 carry() { /usr/bin/python3 "$tree/cases/tools/carry.py" "$@" >>"$work/carry.log" 2>&1 || { cat "$work/carry.log"; fail "carry.py $*"; }; }
 carry save "$tree/out/run"
+# The carried text holds no path of the machine (it is committed): neither the tree's nor the run's.
+! grep -q "$work" "$tree/cases/data/chains/run/log.txt" || fail "carried log.txt holds a machine path: $(grep -m1 "$work" "$tree/cases/data/chains/run/log.txt")"
+grep -q "stopped by signal 10" "$tree/cases/data/chains/run/log.txt" || fail "carried log.txt lost its lines"
 rm -rf "$tree/out" "$work/out"
 carry restore
 run=$tree/out/run
