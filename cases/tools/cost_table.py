@@ -32,8 +32,9 @@ RATE_2D_PILE = 3.8e6     # sand_pile_2d_fast W 0.5 mu_r 0.3: 3394 discs x 1,512,
 RATE_2D_CHAMBER = 7.6e6  # chamber_2d_fast_2.0bar: 925,895 steps in 1028 s x N_full 8428 (the formula below), i.e. per full-chamber disc
 RATE_3D = RATE_PER_CORE  # 2.6e6, the 3-D fast 2.0 bar shot to 0.561 s: 1.377e10 particle-steps in 2661 s on 2 ranks (make_chamber's
                          # headline cost; the million segment's pre-filled lattice ran at 6.2e6)
-RATE_3D_PILE = 1.3e6     # sand_pile_3d_small mu_r 0.2: 4663 spheres x 601,126 steps / 2157 s, on a machine running 3-4 such jobs
-                         # on its 2 cores (about half a core each): a free core is faster, so the 3-D pile figures are upper bounds
+RATE_3D_PILE = 3.6e6     # sand_pile_3d_fast mu_r 0.3 (E 1e8, session 11): thermo lines from step 280,000 to 636,847 (t 0.43-0.99 s,
+                         # the discharge) gave 3.3-3.9e6 on 1 rank with a core of its own (a second 1-rank job on the other);
+                         # 1.3e6 before, from sand_pile_3d_small with 3-4 jobs sharing the 2 cores
 
 
 def steps_to_end(bin_, case):

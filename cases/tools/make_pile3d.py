@@ -145,13 +145,16 @@ def case_text(title, R, D, E, W_pp, comments, slice_h, thermo_every, overlap_eve
 
 def main():
     written = []
-    # FAST: R = 1 mm (Table 2), E = 1e8 Pa like sand_pile_2d_fast.yaml, W_pp = 0.3 (Table 3, 3-D), D = 10 mm.
+    # FAST: R = 1 mm (Table 2), W_pp = 0.3 (Table 3, 3-D), D = 10 mm. E = 1.5e8 Pa: at the 2-D fast case's 1e8 Pa
+    # this slice measured 5.6 % R (session 11); delta ~ E^(-2/5) asks for >= 1.33e8, and 1.5e8 gives ~4.8 % R.
     R, D = 0.001, 0.010
+    E_FAST = 1.5e8
     E_rule = fast_youngs_modulus(R, RHO_3D, V_IMPACT, dimension=3)
     m = 4.0 / 3.0 * math.pi * RHO_3D * R ** 3
-    txt, N, _ = case_text("Sand pile, 3-D periodic slice, FAST preset (R = 1 mm, E = 1e8 Pa)", R, D, 1.0e8, 0.3,
-                          [f"FAST: E = 1e8 Pa as sand_pile_2d_fast.yaml (the 5 % overlap rule at {V_IMPACT:g} m/s would give "
-                           f"{E_rule:.3g} Pa).", "at_rest: 2 mm/s r.m.s. (m v^2 / 2 = 1.8e-11 J per sphere)."],
+    txt, N, _ = case_text(f"Sand pile, 3-D periodic slice, FAST preset (R = 1 mm, E = {E_FAST:.3g} Pa)", R, D, E_FAST, 0.3,
+                          [f"FAST: E = {E_FAST:.3g} Pa, above the 5 % two-sphere overlap rule at {V_IMPACT:g} m/s ({E_rule:.3g} Pa):",
+                           "at 1e8 Pa (the 2-D fast case's E) this slice reached 5.6 % R in the discharge; delta ~ E^(-2/5).",
+                           "at_rest: 2 mm/s r.m.s. (m v^2 / 2 = 1.8e-11 J per sphere)."],
                           slice_h=0.010, thermo_every=20000, overlap_every=500, energy=0.5 * m * 0.002 ** 2, bin_width=0.002)
     written.append(("sand_pile_3d_fast.yaml", txt, N))
     # SMALL: R = 2 mm, Bond-number scaling W = 0.3 (R / 1 mm)^2, E by the 5 % overlap rule, D = 20 mm.

@@ -16,7 +16,7 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
     pile2d         Table 2's 2-D grid: mu_r in {0.1, 0.2, 0.3, 0.4} x W in {0, 0.5, 0.7} J/m^2 (fast preset)
     pile2d_small   the same grid on the small pile (R = 2.5 mm, W as in Table 2, not scaled: with the Bond-number
                    scaling W (R / 1 mm)^2 the sand arches over the 16-grain orifice and never leaves the hopper)
-    pile3d         Table 2's 3-D column: mu_r in {0.2, 0.3, 0.4}, W = 0.3 J/m^2, fast 3-D slice (R = 1 mm, ~3 h each on 2 cores)
+    pile3d         Table 2's 3-D column: mu_r in {0.2, 0.3, 0.4}, W = 0.3 J/m^2, fast 3-D slice (R = 1 mm, E 1.5e8; ~2.5-4.4 core-hours each)
     pile3d_small   the same on the small slice (R = 2 mm, W Bond-scaled to 1.2 J/m^2)
     pile2d_limit   the normal-force convention of the Coulomb/rolling limits (contact.limit_force), fast preset
     chamber2d      2.0 / 2.5 / 3.0 bar x mu_s in {0.50, 0.75}, fast preset, 2-D
@@ -144,6 +144,7 @@ def collect(name, default_case, points, base):
             row["arched"] = int(arched == 1 or (math.isnan(arched) and row["h_p_mm"] < 0))
             row["at_rest_s"] = value(obs, "at_rest_time")
             row["max_overlap_pct"] = 100 * value(obs, "max_overlap_ratio")
+            row["max_overlap_at_s"] = value(obs, "max_overlap_time")  # NaN for runs from before it was kept
         else:
             for k in range(1, 9):
                 row[f"t{k}"] = value(obs, f"t{k}")

@@ -84,12 +84,20 @@ PileMeasure measure_pile(const std::vector<engine::ParticleState>& all, const io
 void PileProbe::attach(engine::Simulation& sim) {
   auto& extra = sim.extra_state();
   const auto it = extra.find("probe.pile");
-  if (it != extra.end() && it->second.size() == 1) max_overlap_ = it->second[0];
+  // Checkpoints before the time was kept hold the maximum alone; its time is then unknown (NaN).
+  if (it != extra.end() && !it->second.empty()) {
+    max_overlap_ = it->second[0];
+    max_overlap_time_ = it->second.size() > 1 ? it->second[1] : kNaN;
+  }
   if (c_.overlap_every <= 0) return;
   sim.add_hook([this](engine::Simulation& s) {
     if (s.step_count() % c_.overlap_every != 0) return;
-    max_overlap_ = std::max(max_overlap_, s.max_overlap_ratio());
-    s.extra_state()["probe.pile"] = {max_overlap_};
+    const double now = s.max_overlap_ratio();  // collective
+    if (now > max_overlap_) {
+      max_overlap_ = now;
+      max_overlap_time_ = s.time();
+    }
+    s.extra_state()["probe.pile"] = {max_overlap_, max_overlap_time_};
   });
 }
 
@@ -106,7 +114,8 @@ std::string PileProbe::json(const engine::Simulation& sim) const {
     << json_scalar("particles_in_box", static_cast<double>(m.particles_in_box), "1") << ",\n"
     << json_scalar("particles_outside", static_cast<double>(m.particles_outside), "1") << ",\n"
     << json_scalar("particles_removed", static_cast<double>(sim.removed()), "1");
-  if (c_.overlap_every > 0) s << ",\n" << json_scalar("max_overlap_ratio", max_overlap_, "1");
+  if (c_.overlap_every > 0)
+    s << ",\n" << json_scalar("max_overlap_ratio", max_overlap_, "1") << ",\n" << json_scalar("max_overlap_time", max_overlap_time_, "s");
   return s.str();
 }
 

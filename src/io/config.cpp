@@ -1054,7 +1054,7 @@ class Parser {
         // Event times are written under their names beside the run's other observables.
         for (const char* taken : {"particles", "lost", "kinetic_energy", "time", "kinetic_energy_per_particle", "at_rest_time",
                                   "h_p", "pile_profile", "pile_bin_width", "mass_in_box", "mass_outside", "particles_in_box",
-                                  "particles_outside", "particles_removed", "max_overlap_ratio", "particles_injected"})
+                                  "particles_outside", "particles_removed", "max_overlap_ratio", "max_overlap_time", "particles_injected"})
           if (name == taken) e.fail("'" + name + "' is already an observable's name in observables.json");
         if (name.rfind("fill_", 0) == 0 || name.rfind("front_", 0) == 0 || name.rfind("injected_", 0) == 0)
           e.fail("event names must not start with 'fill_', 'front_' or 'injected_' (names of other observables)");

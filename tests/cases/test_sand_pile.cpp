@@ -229,8 +229,19 @@ TEST(SandPileCase, SmallPileFillsOpensAndComesToRest) {
     return n;
   };
   bool checked_before = false, checked_after = false;
+  // The probe's largest overlap and its time, sampled here independently on the probe's steps.
+  const long overlap_every = cfg.probes.pile.overlap_every;
+  ASSERT_GT(overlap_every, 0);
+  double own_max_overlap = 0, own_max_overlap_time = -1;
   while (sim.step_count() < total) {
     sim.step();
+    if (sim.step_count() % overlap_every == 0) {
+      const double o = sim.max_overlap_ratio();
+      if (o > own_max_overlap) {
+        own_max_overlap = o;
+        own_max_overlap_time = sim.time();
+      }
+    }
     if (!checked_before && sim.time() >= lid_time - 2 * sim.dt()) {
       EXPECT_TRUE(wall_named(sim, "lid").active(sim.time()));
       EXPECT_TRUE(hooks.sources_finished());  // filled before the lid opens
@@ -262,9 +273,13 @@ TEST(SandPileCase, SmallPileFillsOpensAndComesToRest) {
   // The pile stands above the rim, near the reference.
   EXPECT_NEAR(m.h_p, kRefHp, kBand);
   EXPECT_LT(hooks.pile()->max_overlap_ratio(), 0.05);
+  EXPECT_EQ(hooks.pile()->max_overlap_ratio(), own_max_overlap);
+  EXPECT_GT(own_max_overlap, 0.0);
+  EXPECT_EQ(hooks.pile()->max_overlap_time(), own_max_overlap_time);
   const std::string json = hooks.observables_json(sim);
   EXPECT_NE(json.find("\"h_p\": {\"value\": "), std::string::npos);
   EXPECT_NE(json.find("\"pile_profile\": {\"x\": ["), std::string::npos);
+  EXPECT_NE(json.find("\"max_overlap_time\": {\"value\": "), std::string::npos);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/io/config.hpp>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,7 @@ class PileProbe {
   void attach(engine::Simulation& sim);  // samples the largest overlap every overlap_every steps
   PileMeasure measure(const engine::Simulation& sim) const { return measure_pile(sim.gather(), c_); }  // collective
   double max_overlap_ratio() const { return max_overlap_; }
+  double max_overlap_time() const { return max_overlap_time_; }  // s, when that maximum was sampled (NaN before)
   // JSON members (no braces) for observables.json; collective.
   std::string json(const engine::Simulation& sim) const;
   const io::PileProbeConfig& config() const { return c_; }
@@ -46,6 +48,7 @@ class PileProbe {
  private:
   io::PileProbeConfig c_;
   double max_overlap_ = 0;
+  double max_overlap_time_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Kinetic energy per particle below a threshold for `hold` seconds after `after` (checked every
