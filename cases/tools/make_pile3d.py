@@ -146,7 +146,7 @@ def case_text(title, R, D, E, W_pp, comments, slice_h, thermo_every, overlap_eve
 def main():
     written = []
     # FAST: R = 1 mm (Table 2), W_pp = 0.3 (Table 3, 3-D), D = 10 mm. E = 1.5e8 Pa: at the 2-D fast case's 1e8 Pa
-    # this slice measured 5.6 % R (session 11); delta ~ E^(-2/5) asks for >= 1.33e8, and 1.5e8 gives ~4.8 % R.
+    # this slice measured 5.6 % R (session 11); delta ~ E^(-2/5) asks for >= 1.33e8; 1.5e8 is expected to give ~4.8 % R.
     R, D = 0.001, 0.010
     E_FAST = 1.5e8
     E_rule = fast_youngs_modulus(R, RHO_3D, V_IMPACT, dimension=3)
