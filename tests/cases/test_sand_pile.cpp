@@ -1,7 +1,7 @@
 // The sand-pile case (cases/sand_pile/): the geometry as intended, the `sources:`/`probes:`/`stop:`
-// keys, the line injector (rate, no overlaps, exact continuation from a saved state), and the small
-// 2-D pile end to end: exact particle accounting, the lid opening at its time, the pile coming to
-// rest, and h_p within a band of a stored reference.
+// keys, the line injector (rate, no overlaps, exact continuation from a saved state), the pile
+// probe's saved state (both formats), and the small 2-D pile end to end: exact particle accounting,
+// the lid opening at its time, the pile coming to rest, and h_p within a band of a stored reference.
 #include <sandshot/cases/probes.hpp>
 #include <sandshot/cases/standard_hooks.hpp>
 #include <sandshot/engine/simulation.hpp>
@@ -170,6 +170,56 @@ TEST(SandPileCase, LineSourceContinuesExactlyFromSavedState) {
     ASSERT_EQ(sa[i].id, sb[i].id);
     EXPECT_EQ(sa[i].x, sb[i].x) << "id " << sa[i].id;
   }
+}
+
+// A restart carries the probe's largest overlap and its time through the saved state, and reads a state
+// saved before the time was kept (the maximum alone): the maximum survives, its time is unknown (NaN).
+// A later, larger overlap then replaces both.
+TEST(SandPileCase, PileProbeRestoresItsLargestOverlapFromBothStateFormats) {
+  const auto cfg = io::parse_case(std::string(kTiny) +
+                                      "probes: {pile: {box: {lo: [0.01, 0.0], hi: [0.09, 0.05]}, bin_width: 0.01,"
+                                      " profile_range: [0.01, 0.09], rest_speed: 0.05, overlap_every: 10}}\n",
+                                  "tiny.yaml");
+  engine::Simulation a(cfg, MPI_COMM_WORLD);
+  cases::StandardCaseHooks ha(cfg);
+  ha.attach(a);
+  while (a.time() < 0.12) a.step();  // the injected discs land on the floor and on each other
+  const double max_a = ha.pile()->max_overlap_ratio(), time_a = ha.pile()->max_overlap_time();
+  ASSERT_GT(max_a, 0.0);
+  ASSERT_GT(time_a, 0.0);
+  ASSERT_LE(time_a, a.time());
+  {  // the current format, as a checkpoint restores it
+    engine::Simulation b(cfg, MPI_COMM_WORLD, a.export_state());
+    cases::StandardCaseHooks hb(cfg);
+    hb.attach(b);
+    EXPECT_EQ(hb.pile()->max_overlap_ratio(), max_a);
+    EXPECT_EQ(hb.pile()->max_overlap_time(), time_a);
+  }
+  // The older one-value format, with a maximum no later sample reaches...
+  auto old_state = a.export_state();
+  old_state.extra["probe.pile"] = {0.9};
+  {
+    engine::Simulation b(cfg, MPI_COMM_WORLD, old_state);
+    cases::StandardCaseHooks hb(cfg);
+    hb.attach(b);
+    EXPECT_EQ(hb.pile()->max_overlap_ratio(), 0.9);
+    EXPECT_TRUE(std::isnan(hb.pile()->max_overlap_time()));
+    for (int k = 0; k < 20; ++k) b.step();
+    EXPECT_EQ(hb.pile()->max_overlap_ratio(), 0.9);
+    EXPECT_TRUE(std::isnan(hb.pile()->max_overlap_time()));
+    const auto& saved = b.extra_state().at("probe.pile");  // written back in the current format
+    ASSERT_EQ(saved.size(), 2u);
+    EXPECT_EQ(saved[0], 0.9);
+    EXPECT_TRUE(std::isnan(saved[1]));
+  }
+  // ...and with one the next sample exceeds: the maximum and its time are replaced.
+  old_state.extra["probe.pile"] = {1e-12};
+  engine::Simulation b(cfg, MPI_COMM_WORLD, old_state);
+  cases::StandardCaseHooks hb(cfg);
+  hb.attach(b);
+  for (int k = 0; k < 20; ++k) b.step();
+  EXPECT_GT(hb.pile()->max_overlap_ratio(), 1e-12);
+  EXPECT_GT(hb.pile()->max_overlap_time(), a.time());
 }
 
 // Reference h_p of sand_pile_2d_small.yaml, measured with `sandshot run` on this case with
