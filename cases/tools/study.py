@@ -210,8 +210,14 @@ def plot(name, rows, png):
         ax.set_xlabel("rolling resistance μ_r,pp")
         ax.set_ylabel("h_p (mm)")
     elif name == "pile2d_limit":
-        ax.bar([r["point"] for r in rows], [r["h_p_mm"] for r in rows])
-        ax.axhline(1000 * MEASURED_HP[0], color="k")
+        # A point not run here (e.g. `repulsive`, the grid's own point) has no bar: say so instead of an empty slot.
+        names = [r["point"] for r in rows]
+        ax.bar(names, [0.0 if math.isnan(r["h_p_mm"]) else r["h_p_mm"] for r in rows], color="tab:blue")
+        for k, r in enumerate(rows):
+            if math.isnan(r["h_p_mm"]):
+                ax.text(k, 1.0, "not run\nin this study", ha="center", va="bottom", fontsize=7)
+        ax.axhline(1000 * MEASURED_HP[0], color="k", label="measured 54 mm")
+        ax.set_ylim(0, 1.15 * max([1000 * MEASURED_HP[0]] + [r["h_p_mm"] for r in rows if not math.isnan(r["h_p_mm"])]))
         ax.set_ylabel("h_p (mm)")
     else:
         # One colour per pressure (its measured t8 a star of that colour), solid μ_s 0.50, dashed 0.75;
