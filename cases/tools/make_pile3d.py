@@ -137,7 +137,7 @@ def case_text(title, R, D, E, W_pp, comments, slice_h, thermo_every, overlap_eve
     L.append("    rest_speed: 0.05\n")
     L.append(f"    overlap_every: {overlap_every}\n")
     L.append("stop:\n")
-    L.append(f"  at_rest: {{after: {LID_TIME + 0.3:g}, energy_per_particle: {energy:.2g}, hold: 0.05, every: 200}}\n")
+    L.append(f"  at_rest: {{after: {LID_TIME + 0.3:g}, energy_per_particle: {energy:.2g}, hold: 0.05, every: 200, energy: translational}}\n")
     L.append(f"neighbor: {{max_radius: {R:g}}}\n")
     L.append(f"output: {{thermo_every: {thermo_every}, final_state: true}}\n")
     return "".join(L), N, blocks
@@ -154,7 +154,8 @@ def main():
     txt, N, _ = case_text(f"Sand pile, 3-D periodic slice, FAST preset (R = 1 mm, E = {E_FAST:.3g} Pa)", R, D, E_FAST, 0.3,
                           [f"FAST: E = {E_FAST:.3g} Pa, above the 5 % two-sphere overlap rule at {V_IMPACT:g} m/s ({E_rule:.3g} Pa):",
                            "at 1e8 Pa (the 2-D fast case's E) this slice reached 5.6 % R in the discharge; delta ~ E^(-2/5).",
-                           "at_rest: 2 mm/s r.m.s. (m v^2 / 2 = 1.8e-11 J per sphere)."],
+                           "at_rest: 2 mm/s r.m.s. (m v^2 / 2 = 1.8e-11 J per sphere), translational only: the law has no twisting",
+                           "resistance, so a sphere held by one contact spins about its normal without loss (session 13)."],
                           slice_h=0.010, thermo_every=20000, overlap_every=500, energy=0.5 * m * 0.002 ** 2, bin_width=0.002)
     written.append(("sand_pile_3d_fast.yaml", txt, N))
     # SMALL: R = 2 mm, Bond-number scaling W = 0.3 (R / 1 mm)^2, E by the 5 % overlap rule, D = 20 mm.
@@ -166,7 +167,7 @@ def main():
                           [f"SMALL: R = 2 mm; W_pp = 0.3 (R / 1 mm)^2 = {W:.3g} J/m^2 keeps the granular Bond number (pull-off /",
                            f"weight ~ W / (rho g R^2)) of the R = 1 mm grains; E = {E:.3g} Pa keeps the undamped head-on overlap of two",
                            f"spheres (m = {m:.4g} kg) at 5 % R at {V_IMPACT:g} m/s (make_chamber.py fast_youngs_modulus).",
-                           "at_rest: 2 mm/s r.m.s. (m v^2 / 2 per sphere)."],
+                           "at_rest: 2 mm/s r.m.s. (m v^2 / 2 per sphere), translational only (no twisting resistance: see the fast case)."],
                           slice_h=0.015, thermo_every=10000, overlap_every=200, energy=0.5 * m * 0.002 ** 2, bin_width=0.004)
     written.append(("sand_pile_3d_small.yaml", txt, N))
     os.makedirs(OUT, exist_ok=True)

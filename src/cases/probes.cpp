@@ -131,7 +131,8 @@ bool AtRest::check(const engine::Simulation& sim) {
   if (reached_) return true;
   if (sim.time() < c_.after || sim.step_count() % c_.every != 0) return false;
   const double n = static_cast<double>(sim.global_count());
-  const double e = n > 0 ? sim.kinetic_energy() / n : 0.0;  // collective
+  const double ke = c_.translational_only ? sim.translational_kinetic_energy() : sim.kinetic_energy();  // collective
+  const double e = n > 0 ? ke / n : 0.0;
   last_e_ = e;
   if (e < c_.energy_per_particle) {
     if (below_since_ < 0) below_since_ = sim.time();

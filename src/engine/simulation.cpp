@@ -643,6 +643,13 @@ double Simulation::kinetic_energy() const {
   return e;
 }
 
+double Simulation::translational_kinetic_energy() const {
+  double e = 0;
+  for (std::size_t i = 0; i < p_.n_local; ++i) e += 0.5 * p_.mass[i] * p_.v[i].squaredNorm();
+  MPI_Allreduce(MPI_IN_PLACE, &e, 1, MPI_DOUBLE, MPI_SUM, comm_);
+  return e;
+}
+
 double Simulation::max_overlap_ratio() const {
   double worst = 0;
   for (std::size_t i = 0; i < p_.n_local; ++i)

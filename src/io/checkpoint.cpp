@@ -109,6 +109,7 @@ YAML::Node comparable_case(const std::string& text) {
       t.remove("steps");
     }
     root.remove("output");
+    root.remove("stop");  // when to end, like time.end: it decides no state, so a chain may change it
   }
   return root;
 }
@@ -364,11 +365,13 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, engine::Simulat
 }
 
 void check_case(const std::string& path, const CheckpointInfo& info, const CaseConfig& config) {
-  if (info.case_hash != case_hash(config.text))
-    fail(path, "checkpoint of another case (case_hash " + std::to_string(info.case_hash) + " != " +
+  // Hashed again from the stored text, not taken from the stored hash: the rule of what may change (a
+  // key left out of the hash) can widen between versions without orphaning the checkpoints of a chain.
+  if (case_hash(info.case_text) != case_hash(config.text))
+    fail(path, "checkpoint of another case (case_hash " + std::to_string(case_hash(info.case_text)) + " != " +
                    std::to_string(case_hash(config.text)) + " of " + config.file + "); keys that differ: " +
                    case_differences(info.case_text, config.text) +
-                   ". Only time.end, time.steps and output.* may change on restart");
+                   ". Only time.end, time.steps, stop.* and output.* may change on restart");
 }
 
 std::string ckpt_name(long step) { return "ckpt-" + std::to_string(step) + ".h5"; }
@@ -545,17 +548,21 @@ std::string latest_checkpoint(const std::string& dir, const CaseConfig& config, 
     b = joined.find('\n', a);
     files.push_back(joined.substr(a, b - a));
   }
+  std::vector<std::string> reasons;
   for (auto it = files.rbegin(); it != files.rend(); ++it) {
     try {
       const CheckpointInfo info = verify_checkpoint(*it, comm);
       check_case(*it, info, config);
+      if (skipped) skipped->insert(skipped->end(), reasons.begin(), reasons.end());
       return *it;
     } catch (const std::runtime_error& e) {
-      if (skipped) skipped->push_back(e.what());
+      reasons.push_back(e.what());
     }
   }
+  // Why the newest was refused (the others usually share the reason) is what the user needs to act on.
   throw std::runtime_error(dir + ": no valid checkpoint (ckpt-<step>.h5) to restart from" +
-                           (files.empty() ? std::string(" (none found)") : " (" + std::to_string(files.size()) + " invalid)"));
+                           (files.empty() ? std::string(" (none found)")
+                                          : " (" + std::to_string(files.size()) + " invalid; the newest: " + reasons.front() + ")"));
 }
 
 }  // namespace sandshot::io

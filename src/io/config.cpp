@@ -1173,6 +1173,7 @@ class Parser {
       c.enabled = true;
       if (auto t = a.get("after")) c.after = non_negative(*t);
       c.energy_per_particle = positive(a.need("energy_per_particle"));
+      if (auto e = a.get("energy")) c.translational_only = e->choice({"total", "translational"}) == "translational";
       if (auto h = a.get("hold")) c.hold = non_negative(*h);
       if (auto e = a.get("every")) c.every = positive_long(*e);
       a.done();

@@ -172,6 +172,68 @@ TEST(SandPileCase, LineSourceContinuesExactlyFromSavedState) {
   }
 }
 
+// A sphere resting on the table and spinning about the contact normal: the contact law has no twisting
+// resistance (relative slip at a point contact is zero for a spin along its normal), so the spin is kept
+// exactly, while the settling dies out. This is what held the 3-D fast pile above a total-energy threshold
+// (spheres hanging from one cohesive contact, spinning at ~250 rad/s). `energy: translational` comes to
+// rest there, `total` never does.
+TEST(SandPileCase, AtRestCanLeaveOutAnUndampedSpin) {
+  const std::string base = R"(
+dimension: 3
+domain: {lo: [0, -0.005, 0], hi: [0.02, 0.02, 0.02]}
+time: {end: 0.25, dt: auto, collision_steps: 10}
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 1720}
+interactions:
+  - {materials: [sand, sand], restitution: 0.3, friction: 0.5, rolling_friction: 0.3, cohesion_energy: 0.3}
+walls:
+  - {type: plane, name: table, point: [0, 0, 0], normal: [0, 1, 0], material: sand}
+particles:
+  - {type: list, material: sand, radius: 0.001, positions: [[0.01, 0.001, 0.01]]}
+neighbor: {max_radius: 0.001}
+)";
+  const double spin = 100;  // rad/s about y, the table's normal; 0.5 I w^2 = 1.4e-8 J
+  for (const char* energy : {"translational", "total"}) {
+    SCOPED_TRACE(energy);
+    const auto cfg = io::parse_case(base + "stop: {at_rest: {after: 0.02, energy_per_particle: 1.0e-12, hold: 0.02, every: 10, energy: " +
+                                        energy + "}}\n",
+                                    "spin.yaml");
+    EXPECT_EQ(cfg.stop.at_rest.translational_only, std::string(energy) == "translational");
+    engine::Simulation first(cfg, MPI_COMM_WORLD);
+    auto state = first.export_state();
+    for (std::size_t i = 0; i < state.particles.n_local; ++i) state.particles.omega[i] = Vec3(0, spin, 0);
+    engine::Simulation sim(cfg, MPI_COMM_WORLD, state);
+    cases::StandardCaseHooks hooks(cfg);
+    hooks.attach(sim);
+    bool done = false;
+    while (!done && sim.step_count() < sim.total_steps()) {
+      sim.step();
+      done = hooks.done(sim);
+    }
+    const auto p = sim.gather();
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_NEAR(p[0].omega.y(), spin, 1e-9 * spin);  // kept
+    EXPECT_LT(p[0].omega.x() * p[0].omega.x() + p[0].omega.z() * p[0].omega.z(), 1e-18);
+    EXPECT_LT(sim.translational_kinetic_energy(), 1.0e-12);  // the settling is over either way
+    EXPECT_NEAR(sim.kinetic_energy() - sim.translational_kinetic_energy(), 0.5 * 0.4 * p[0].mass * 1e-6 * spin * spin, 1e-3 * 1.4e-8);
+    if (std::string(energy) == "translational") {
+      EXPECT_TRUE(done);
+      EXPECT_GE(hooks.at_rest()->reached_at(), 0.04 - 1e-12);  // after + hold at the earliest
+    } else {
+      EXPECT_FALSE(done);
+      EXPECT_TRUE(std::isnan(hooks.at_rest()->reached_at()));
+    }
+  }
+  // A misspelt choice names the key and the choices.
+  try {
+    io::parse_case(base + "stop: {at_rest: {energy_per_particle: 1.0e-12, energy: rotational}}\n", "spin.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("energy"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("translational"), std::string::npos) << e.what();
+  }
+}
+
 // A restart carries the probe's largest overlap and its time through the saved state, and reads a state
 // saved before the time was kept (the maximum alone): the maximum survives, its time is unknown (NaN).
 // A later, larger overlap then replaces both.

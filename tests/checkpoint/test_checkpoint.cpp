@@ -267,7 +267,8 @@ TEST(Checkpoint, RefusesAnotherCaseButAcceptsNewEndAndOutput) {
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
   EXPECT_NE(msg.find("another case"), std::string::npos) << msg;
   EXPECT_NE(msg.find("materials.sand"), std::string::npos) << msg;
-  const auto longer = load(false, {{"time.steps", "900"}, {"output.thermo_every", "7"}});
+  const auto longer = load(false, {{"time.steps", "900"}, {"output.thermo_every", "7"},
+                                   {"stop.at_rest.energy_per_particle", "1e-9"}});  // when to end, not what
   EXPECT_NO_THROW(io::read_checkpoint(path, longer, MPI_COMM_WORLD));
 }
 
@@ -370,6 +371,15 @@ TEST(Checkpoint, KeepsTheNewestKAndLatestSkipsInvalid) {
   for (const auto& w : skipped) EXPECT_NE(w.find("ckpt-99.h5: not an HDF5 file"), std::string::npos) << w;
   const std::string none = scratch("none");
   EXPECT_NE(error_of([&] { io::latest_checkpoint(none, cfg, MPI_COMM_WORLD); }).find("no valid checkpoint"), std::string::npos);
+  // With only invalid files the error says why the newest was refused (a run's log shows nothing then).
+  const std::string bad_only = scratch("bad_only");
+  if (my_rank() == 0) {
+    std::ofstream(bad_only + "/ckpt-7.h5") << "garbage";
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  const std::string msg = error_of([&] { io::latest_checkpoint(bad_only, cfg, MPI_COMM_WORLD); });
+  EXPECT_NE(msg.find("1 invalid; the newest: "), std::string::npos) << msg;
+  EXPECT_NE(msg.find("ckpt-7.h5: not an HDF5 file"), std::string::npos) << msg;
 }
 
 // Cross-rank-count restart (ctest runs Write at one rank count, Read at another, with

@@ -51,8 +51,8 @@ class PileProbe {
   double max_overlap_time_ = std::numeric_limits<double>::quiet_NaN();
 };
 
-// Kinetic energy per particle below a threshold for `hold` seconds after `after` (checked every
-// `every` steps). State in extra_state()["stop.at_rest"].
+// Kinetic energy per particle (total, or translational only: AtRestConfig::translational_only) below a
+// threshold for `hold` seconds after `after` (checked every `every` steps). State in extra_state()["stop.at_rest"].
 class AtRest {
  public:
   explicit AtRest(io::AtRestConfig c) : c_(c) {}

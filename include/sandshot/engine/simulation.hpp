@@ -126,6 +126,7 @@ class Simulation {
   // Global reductions (collective).
   std::size_t global_count() const;
   double kinetic_energy() const;      // translational + rotational, J
+  double translational_kinetic_energy() const;  // sum of m v^2 / 2, J
   double max_overlap_ratio() const;   // max over contacts of overlap / min radius
   std::size_t lost() const { return lost_total_; }        // left the domain (global, counted at rebuilds)
   std::size_t removed() const { return removed_total_; }  // removed by sinks (global)

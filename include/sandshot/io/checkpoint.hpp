@@ -32,7 +32,7 @@ namespace sandshot::io {
 inline constexpr int kCheckpointFormatVersion = 1;
 
 // Hash (FNV-1a-64) of the resolved case text without the keys a restart may change: time.end,
-// time.steps and the whole output map.
+// time.steps and the whole output and stop maps.
 std::uint64_t case_hash(const std::string& case_text);
 
 // Write STATE (each rank its part) to PATH, collectively. `format_version` is for tests.

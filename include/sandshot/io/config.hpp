@@ -226,6 +226,10 @@ struct AtRestConfig {
   bool enabled = false;
   double after = 0;                        // s, only from this time on (e.g. after the lid opened)
   double energy_per_particle = 0;          // J
+  // `energy: translational` leaves rotation out: the contact law has no twisting resistance, so a sphere
+  // held by one cohesive contact can spin about its normal without loss and keep a resting 3-D pile above
+  // any total-energy threshold (cases/README.md, `stop`). Default `total` (translational + rotational).
+  bool translational_only = false;
   double hold = 0.05;                      // s, for at least this long
   long every = 100;                        // steps between checks
 };
