@@ -367,9 +367,10 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, engine::Simulat
 void check_case(const std::string& path, const CheckpointInfo& info, const CaseConfig& config) {
   // Hashed again from the stored text, not taken from the stored hash: the rule of what may change (a
   // key left out of the hash) can widen between versions without orphaning the checkpoints of a chain.
-  if (case_hash(info.case_text) != case_hash(config.text))
-    fail(path, "checkpoint of another case (case_hash " + std::to_string(case_hash(info.case_text)) + " != " +
-                   std::to_string(case_hash(config.text)) + " of " + config.file + "); keys that differ: " +
+  const std::uint64_t saved = case_hash(info.case_text), now = case_hash(config.text);
+  if (saved != now)
+    fail(path, "checkpoint of another case (case_hash " + std::to_string(saved) + " != " + std::to_string(now) + " of " +
+                   config.file + "); keys that differ: " +
                    case_differences(info.case_text, config.text) +
                    ". Only time.end, time.steps, stop.* and output.* may change on restart");
 }
