@@ -187,7 +187,8 @@ set_tests_properties(diagnose_smoke PROPERTIES LABELS diagnose TIMEOUT 900 ENVIR
 # synthetic observations with an effect switched on at a random parameter, diagnosed without being told,
 # scored against the detection limit the diagnosis reports (cases/README.md "Diagnosis").
 # CI: a fixed-seed subset that guards what works: seed 5 (chosen before running for a detectable draw)
-# withholds air drag at 67 m/s (found: 55.8 +- 15.6, detection limit 54, with session 7's process
+# withholds air drag at 67 m/s (found: 57.5 +- 12.8, detection limit 55, since the fronts count only the
+# deposit, session 14; 55.8 +- 15.6 and 54 before, with session 7's process
 # scatter and split; 61.5 +- 13.5 before), plus a null case; two candidate effects, ~4 min on
 # 2 cores. Its second draw (bridge range 0.22, beyond the detection limit) got "not explained by the
 # catalogue" when run with --cases 2 (2026-12-13): a known failure of issue 6, in the long test's table.

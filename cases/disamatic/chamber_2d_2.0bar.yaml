@@ -69,6 +69,7 @@ probes:
     cell_height: 0.01
     solid_fraction: 0.3
     floor: 0.0
+    max_speed: 3.99
 stop:
   after_event: {event: t8, delay: 0.02}
 neighbor: {max_radius: 0.001}

@@ -70,7 +70,8 @@ probes:
     cell_height: 0.01
     solid_fraction: 0.3
     floor: 0.0
+    max_speed: 4.62
 stop:
   after_event: {event: t8, delay: 0.02}
 neighbor: {max_radius: 0.0025}
-output: {thermo_every: 20000, final_state: true}
+output: {thermo_every: 20000, final_state: true, snapshot_every: 13000}

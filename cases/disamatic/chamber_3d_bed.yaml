@@ -88,6 +88,7 @@ probes:
     cell_height: 0.005
     solid_fraction: 0.3
     floor: 0.0
+    max_speed: 1.5
 stop:
   after_event: {event: t8, delay: 0.02}
 neighbor: {max_radius: 0.002}

@@ -248,6 +248,10 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
     # Columns left of the rib tips only: a column through a rib reports the front under the rib.
     lines.append(f"    x_range: [0.0, {g['tip']:.4g}]\n    bin_width: {front_bin or max(0.02 * scale, 4 * R):.4g}\n"
                  f"    cell_height: {max(0.01 * scale, 2.5 * R):.4g}\n    solid_fraction: 0.3\n    floor: 0.0\n")
+    # CHOICE: the deposit is the grains slower than half the inlet speed. The stream enters as dense as the bed
+    # and only speeds up as it falls (the noise along it is at most 0.2 m/s), so by solid fraction alone the
+    # column under the slot reads full to the roof; a grain this slow has been stopped by the sand below it.
+    lines.append(f"    max_speed: {0.5 * min(values):.3g}\n")
     lines.append("stop:\n  after_event: {event: t8, delay: 0.02}\n")
     lines.append(f"neighbor: {{max_radius: {R:.4g}}}\n")
     lines.append(f"output: {{thermo_every: {thermo_every}, final_state: true")
@@ -399,7 +403,9 @@ def main():
                         float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8, p, t8 + 0.15,
                         [f"FAST: E sized for a 5 % overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
                          f"W_pp = 0.5 (R / 1 mm)^2 = {W2d * (R / R_paper) ** 2:.4g} J/m^2 keeps the Bond number of the paper's grains."],
-                        v_max=v_max, thermo_every=20000)
+                        # Snapshots every ~0.01 s (dt 0.68-0.75 us, `sandshot check`; time_step_estimate is for spheres),
+                        # for the flow pictures at t2, t4, t6 (plot_shot.py takes the nearest).
+                        v_max=v_max, thermo_every=20000, snapshot_every=13000)
         written.append((f"chamber_2d_fast_{p}.yaml", txt))
     # The quarter-scale study case (CI tests and the diagnosis study): 0.12 x 0.125 m, R = 2 mm, a slow
     # inlet (3 m/s), so one shot is ~10 s of one core.

@@ -24,6 +24,8 @@ jobscripts/slurm_case.sh or jobscripts/pbs_case.sh (one job per point; extra arg
     *_seeds        inlet-noise ensembles (sources.0.seed = 1..N) of chamber_2d_mini, the default case, the small
                    2-D pile and the fast 2.0 bar shot: collect adds the mean and sd over the seeds; the *_E17G_seeds
                    twins use the paper's E = 17 GPa (fast vs paper E at the same R, W and seeds)
+    pile3d_small_seeds  the small 3-D slice at its mu_r 0.3 with 4 other random placements of its fill
+                   (every random_fill block's seed + 1000 k, k = 1..4)
 """
 import argparse
 import csv
@@ -80,7 +82,21 @@ def studies():
                                  ("pile2d_small_E17G_seeds", "cases/sand_pile/sand_pile_2d_small.yaml", 4, paper_e),
                                  ("chamber2d_fast_seeds", "cases/disamatic/chamber_2d_fast_2.0bar.yaml", 4, [])):
         s[name] = (case, [(f"seed{k}", {"seed": k}, [f"sources.0.seed={k}"] + extra) for k in range(1, n + 1)])
+    # The 3-D piles have no source: their sand is placed by random_fill blocks, each with its own seed.
+    # Seed k of the ensemble moves every block's seed by 1000 k (a new random placement of the whole fill).
+    small3d = "cases/sand_pile/sand_pile_3d_small.yaml"
+    s["pile3d_small_seeds"] = (small3d, [(f"seed{k}", {"seed": k},
+                                          [f"particles.{i}.seed={b + 1000 * k}" for i, b in fill_seeds(small3d)])
+                                         for k in range(1, 5)])
     return s
+
+
+def fill_seeds(case):
+    """(index, seed) of each seeded entry of a case's `particles` list (its random_fill blocks)."""
+    import yaml
+    with open(os.path.join(ROOT, case)) as f:
+        blocks = yaml.safe_load(f).get("particles") or []
+    return [(i, b["seed"]) for i, b in enumerate(blocks) if "seed" in b]
 
 
 def case_of(default_case, params):

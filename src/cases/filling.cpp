@@ -45,11 +45,12 @@ struct FrontGrid {
   }
 };
 
-// Local fixed-point solid-fraction sums of the grid's cells.
-std::vector<Fixed> front_sums(const Vec3* x, const double* r, std::size_t n, const FrontGrid& g, int dimension,
-                              double z_extent) {
+// Local fixed-point solid-fraction sums of the grid's cells, over the grains slower than max_speed.
+std::vector<Fixed> front_sums(const Vec3* x, const Vec3* v, const double* r, std::size_t n, const FrontGrid& g,
+                              int dimension, double z_extent, double max_speed) {
   std::vector<Fixed> s(g.bins * g.cells, 0);
   for (std::size_t i = 0; i < n; ++i) {
+    if (!(v[i].norm() < max_speed)) continue;
     const long idx = g.index(x[i]);
     if (idx < 0) continue;
     const std::size_t b = static_cast<std::size_t>(idx) / g.cells, k = static_cast<std::size_t>(idx) % g.cells;
@@ -98,11 +99,12 @@ double solid_fraction(const std::vector<engine::ParticleState>& all, const io::R
 
 FrontProfile flow_front(const std::vector<engine::ParticleState>& all, const io::FlowFrontConfig& c, int dimension,
                         double z_extent) {
-  std::vector<Vec3> x;
+  std::vector<Vec3> x, v;
   std::vector<double> r;
-  for (const auto& p : all) x.push_back(p.x), r.push_back(p.radius);
+  for (const auto& p : all) x.push_back(p.x), v.push_back(p.v), r.push_back(p.radius);
   const FrontGrid g(c);
-  return front_from_sums(front_sums(x.data(), r.data(), x.size(), g, dimension, z_extent), g, c.solid_fraction);
+  return front_from_sums(front_sums(x.data(), v.data(), r.data(), x.size(), g, dimension, z_extent, c.max_speed), g,
+                         c.solid_fraction);
 }
 
 FillingProbe::FillingProbe(const io::CaseConfig& config) : c_(config.probes), dimension_(config.dimension) {
@@ -142,7 +144,8 @@ void FillingProbe::save_front(engine::Simulation& sim, std::size_t k) const {
 FrontProfile FillingProbe::measure_front(const engine::Simulation& sim) const {
   const auto& p = sim.particles();
   const FrontGrid g(c_.flow_front);
-  auto s = front_sums(p.x.data(), p.radius.data(), p.n_local, g, dimension_, z_extent_);
+  auto s = front_sums(p.x.data(), p.v.data(), p.radius.data(), p.n_local, g, dimension_, z_extent_,
+                      c_.flow_front.max_speed);
   MPI_Allreduce(MPI_IN_PLACE, s.data(), static_cast<int>(s.size()), MPI_LONG_LONG, MPI_SUM, sim.comm());
   return front_from_sums(s, g, c_.flow_front.solid_fraction);
 }

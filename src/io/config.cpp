@@ -1104,6 +1104,7 @@ class Parser {
     if (auto w = m.get("bin_width")) f.bin_width = positive(*w);
     if (auto h = m.get("cell_height")) f.cell_height = positive(*h);
     if (auto s = m.get("solid_fraction")) f.solid_fraction = positive(*s);
+    if (auto s = m.get("max_speed")) f.max_speed = positive(*s);
     if (auto fl = m.get("floor")) {
       f.floor = fl->number();
       require(f.floor >= cfg.domain.lo.y() && f.floor < cfg.domain.hi.y(), *fl, "must lie in the domain's y range");

@@ -114,6 +114,27 @@ TEST(FillingProbes, FlowFrontOfSyntheticDeposit) {
   EXPECT_NEAR(f.height[1], 0.0, 1e-15);
 }
 
+// The stream under the slot is as dense as the deposit (the inlet's packing), so by solid fraction alone its
+// column reads full to the top; `max_speed` leaves the falling grains out and finds the deposit under it.
+TEST(FlowFront, MaxSpeedLeavesOutADenseFallingStream) {
+  const double R = 0.001, top = 0.04;
+  auto all = lattice(R, 50, 20, 1);                           // deposit, x [0, 0.1) to y 0.04, at rest
+  for (auto& p : lattice(R, 10, 80, 1, 0.04, top)) {          // stream, x [0.04, 0.06) from 0.04 to 0.2
+    p.v = Vec3(0.5, -8.0, 0);                                 // falling at the inlet speed, drifting sideways
+    all.push_back(p);
+  }
+  auto c = front_config();
+  const auto all_grains = flow_front(all, c, 2, 0.1);
+  EXPECT_NEAR(all_grains.height[2], c.top, 1e-12);           // the stream's column counts as full
+  c.max_speed = 4.0;
+  const auto deposit_only = flow_front(all, c, 2, 0.1);
+  for (std::size_t b = 0; b < 5; ++b) EXPECT_NEAR(deposit_only.height[b], top, 1e-12) << "column " << b;
+  c.max_speed = 8.1;                                          // above the stream's speed |(0.5, -8)| = 8.016
+  EXPECT_NEAR(flow_front(all, c, 2, 0.1).height[2], c.top, 1e-12);
+  c.max_speed = 8.0;                                          // below it: the speed, not only its y part, counts
+  EXPECT_NEAR(flow_front(all, c, 2, 0.1).height[2], top, 1e-12);
+}
+
 // ---- configuration -------------------------------------------------------------------------------
 
 const std::string kBase = R"(dimension: 2
@@ -205,6 +226,10 @@ TEST(FillingProbes, ConfigParses) {
   const auto d = io::parse_case(edit(edit(kBase, "    x_range: [0.0, 0.48]\n", ""), "    floor: 0.0\n", ""), "case.yaml");
   EXPECT_DOUBLE_EQ(d.probes.flow_front.x_range[1], 0.48);
   EXPECT_DOUBLE_EQ(d.probes.flow_front.floor, 0.0);
+  EXPECT_TRUE(std::isinf(d.probes.flow_front.max_speed));  // default: every grain counts
+  EXPECT_DOUBLE_EQ(io::parse_case(edit(kBase, "    floor: 0.0\n", "    floor: 0.0\n    max_speed: 4\n"), "case.yaml")
+                       .probes.flow_front.max_speed,
+                   4.0);
 }
 
 TEST(FillingProbes, ConfigErrorsNameTheKey) {
@@ -238,6 +263,8 @@ TEST(FillingProbes, ConfigErrorsNameTheKey) {
   expect_error(edit(kBase, "fill_fraction: 0.9", "fill_fraction: 0"), "probes.filling.events.t8.fill_fraction",
                "must be positive");
   expect_error(edit(kBase, "solid_fraction: 0.3", "solid_fraction: -1"), "probes.flow_front.solid_fraction",
+               "must be positive");
+  expect_error(edit(kBase, "    floor: 0.0\n", "    floor: 0.0\n    max_speed: 0\n"), "probes.flow_front.max_speed",
                "must be positive");
   expect_error(edit(kBase, "x_range: [0.0, 0.48]", "x_range: [0.2, 0.1]"), "probes.flow_front.x_range",
                "x_max must exceed x_min");

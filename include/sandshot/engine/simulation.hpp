@@ -39,7 +39,8 @@ struct PhaseTimes {
 
 struct ParticleState {  // one particle, for tests and probes (gathered by id)
   GlobalId id = -1;
-  Vec3 x, v, omega, force, torque;
+  // Zeroed: Eigen leaves a default-constructed vector unset, and a probe reads v even where a test sets only x.
+  Vec3 x = Vec3::Zero(), v = Vec3::Zero(), omega = Vec3::Zero(), force = Vec3::Zero(), torque = Vec3::Zero();
   double radius = 0, mass = 0;
   int material = 0;
 };

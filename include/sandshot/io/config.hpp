@@ -194,6 +194,8 @@ struct FlowFrontConfig {
   double bin_width = 0.02;                 // m, column width
   double cell_height = 0.01;               // m, scan cell height
   double solid_fraction = 0.3;             // the front is the bottom of the first cell below this
+  // m/s; only grains slower than this count: a dense falling stream under the slot is not deposit.
+  double max_speed = std::numeric_limits<double>::infinity();
   double floor = 0;                        // m, where the scan starts; default the domain's lo y
   double top = 0;                          // m, where it ends: the domain's hi y
 };
