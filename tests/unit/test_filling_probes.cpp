@@ -1,5 +1,6 @@
 // Filling probes (src/cases/filling.cpp) without a simulation: the solid fraction of known lattices
-// (analytic pi/4 and pi/6), the flow-front height of a synthetic deposit with a dilute jet above it,
+// (analytic pi/4 and pi/6), the flow-front height of a synthetic deposit with a dilute jet above it (and of a dense
+// falling stream left out by `max_speed`),
 // and the `probes.regions` / `probes.filling` / `probes.flow_front` / `stop.after_event` keys with
 // their errors (each naming the key).
 #include <sandshot/cases/filling.hpp>
