@@ -32,3 +32,29 @@ effects:
       clipped: ["contact.tension=clipped"]
       allowed: ["contact.tension=allowed"]
     baseline: clipped
+  # The model forms of the paper's tool (cases/README.md "contact", "two_d_body"; measured one by one in
+  # cases/results/sand_pile.md).
+  rolling_radius:
+    description: the lever of the rolling torque between particles, R_i R_j/(R_i + R_j) (the seed's R_eq) or twice it (the tool's harmonic mean)
+    choices:
+      reduced: ["contact.rolling_radius=reduced"]
+      harmonic: ["contact.rolling_radius=harmonic"]
+    baseline: reduced
+  rolling_model:
+    description: rolling resistance below its cap, a spring-dashpot (Ai's model C) or the full cap against any rolling (model A, the seed's Eq. 11)
+    choices:
+      elastic: ["contact.rolling_model=elastic"]
+      constant_torque: ["contact.rolling_model=constant_torque"]
+    baseline: elastic
+  damping:
+    description: the normal damping coefficient, the one that produces e with clipped tension or the tool's sqrt(5) beta(e)
+    choices:
+      exact: ["contact.damping=exact"]
+      tool: ["contact.damping=tool"]
+    baseline: exact
+  two_d_body:
+    description: a 2-D particle's mass and inertia, a disc of thickness 2R or a sphere moving in the plane (2-D cases only)
+    choices:
+      cylinder: ["two_d_body=cylinder"]
+      sphere: ["two_d_body=sphere"]
+    baseline: cylinder

@@ -24,7 +24,7 @@ std::string describe(const ModelOptions& o) {
 }
 
 const std::vector<std::string>& model_preset_names() {
-  static const std::vector<std::string> names{"default", "star_ccm"};
+  static const std::vector<std::string> names{"default", "star_ccm", "paper_calibrated"};
   return names;
 }
 
@@ -40,7 +40,18 @@ ModelOptions model_preset(const std::string& name) {
     o.damping = DampingRule::tool;
     return o;
   }
+  if (name == "paper_calibrated") {
+    // The model forms that bring the paper's calibrated pile to its measured height (cases/results/sand_pile.md):
+    // the tool's rolling lever (R for equal spheres) and, in 2-D, a sphere's body (model_preset_two_d_body).
+    o.rolling_radius = RollingRadius::harmonic;
+    return o;
+  }
   throw std::invalid_argument("unknown contact model preset '" + name + "'");
+}
+
+TwoDBody model_preset_two_d_body(const std::string& name) {
+  (void)model_preset(name);  // the same refusal of an unknown name
+  return name == "paper_calibrated" ? TwoDBody::sphere : TwoDBody::cylinder;
 }
 
 double tool_damping_coefficient(double restitution) {

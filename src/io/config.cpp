@@ -335,7 +335,12 @@ class Parser {
       cfg.two_d_body = v->choice({"cylinder", "sphere"}) == "cylinder" ? sandshot::TwoDBody::cylinder : sandshot::TwoDBody::sphere;
     }
     cfg.materials = materials(root.need("materials"));
-    if (auto v = root.get("contact")) cfg.model = model(*v);
+    if (auto v = root.get("contact")) {
+      cfg.model = model(*v);
+      // A preset may imply the 2-D body; an explicit two_d_body wins, and 3-D particles are spheres anyway.
+      if (!contact_preset_.empty() && dim_ == 2 && !root.get("two_d_body"))
+        cfg.two_d_body = contact::model_preset_two_d_body(contact_preset_);
+    }
     if (auto v = root.get("walls"))
       for (const auto& item : v->sequence()) cfg.walls.push_back(wall(item, cfg));
     if (auto v = root.get("particles"))
@@ -373,6 +378,7 @@ class Parser {
  private:
   Source& src_;
   int dim_ = 3;
+  std::string contact_preset_;  // contact.preset as given (it may imply the 2-D body)
   std::vector<Value> block_values_;  // particles.N, kept for messages of the cross-block checks
   std::vector<Value> wall_values_;
 
@@ -446,7 +452,10 @@ class Parser {
     const Map m = v.map();
     contact::ModelOptions o;
     // A preset sets every model-form option at once; keys given beside it override its values.
-    if (auto pr = m.get("preset")) o = contact::model_preset(pr->choice(contact::model_preset_names()));
+    if (auto pr = m.get("preset")) {
+      contact_preset_ = pr->choice(contact::model_preset_names());
+      o = contact::model_preset(contact_preset_);
+    }
     if (auto lf = m.get("limit_force")) {
       const std::string s = lf->choice({"repulsive", "hertz", "net", "hertz_pulloff"});
       o.limit_force = s == "repulsive" ? contact::LimitForce::repulsive

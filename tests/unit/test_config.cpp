@@ -331,7 +331,7 @@ TEST(ConfigParse, ContactModelFormOptions) {
   EXPECT_EQ(d.model.damping, contact::DampingRule::tool);
   EXPECT_EQ(d.model.rolling_model, contact::RollingModel::elastic);
   EXPECT_EQ(d.model.pulloff_radius, contact::PulloffRadius::min);  // default
-  expect_error(kCase, "contact.preset", {"unknown value 'edem'", "default, star_ccm"}, {{"contact.preset", "edem"}});
+  expect_error(kCase, "contact.preset", {"unknown value 'edem'", "default, star_ccm, paper_calibrated"}, {{"contact.preset", "edem"}});
   expect_error(kCase, "contact.damping", {"allowed: exact, tool"}, {{"contact.damping", "linear"}});
   expect_error(kCase, "contact.rolling_model", {"allowed: elastic, constant_torque"}, {{"contact.rolling_model", "c"}});
   expect_error(kCase, "contact.rolling_radius", {"allowed: reduced, harmonic"}, {{"contact.rolling_radius", "mean"}});
@@ -344,6 +344,15 @@ TEST(ConfigParse, ContactModelFormOptions) {
                {{"contact.rolling_limit", "0.1"}});
   // two_d_body is a 2-D key.
   expect_error(kCase, "two_d_body", {"applies to dimension: 2 only"}, {{"two_d_body", "sphere"}});
+  // paper_calibrated implies the sphere body in 2-D; an explicit two_d_body beside it wins; 3-D takes the preset.
+  const auto pc = parse_case(k2d + "contact: {preset: paper_calibrated}\n", "case.yaml");
+  EXPECT_EQ(pc.two_d_body, TwoDBody::sphere);
+  EXPECT_EQ(pc.model.rolling_radius, contact::RollingRadius::harmonic);
+  EXPECT_EQ(parse_case(k2d + "contact: {preset: paper_calibrated}\ntwo_d_body: cylinder\n", "case.yaml").two_d_body,
+            TwoDBody::cylinder);
+  EXPECT_EQ(parse_case(k2d + "contact: {preset: star_ccm}\n", "case.yaml").two_d_body, TwoDBody::cylinder);
+  EXPECT_EQ(parse_case(edit(kCase, "contact: {limit_force: net, tension: allowed}", "contact: {preset: paper_calibrated}"),
+                       "case.yaml").model.rolling_radius, contact::RollingRadius::harmonic);
 }
 
 TEST(ConfigErrors, MissingRequiredKeys) {
