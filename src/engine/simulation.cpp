@@ -482,8 +482,13 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
       std::iota(order.begin(), order.end(), 0);
       std::sort(order.begin(), order.end(), [&](Index a, Index b) { return key[a] != key[b] ? key[a] < key[b] : by_id(a, b); });
     }
-    p_.permute_locals(order);
-    records.permute(order);
+    // Nothing to reorder when no particle changed cell (a bed at rest): the permutations would only copy.
+    bool moved = false;
+    for (std::size_t k = 0; k < n && !moved; ++k) moved = order[k] != static_cast<Index>(k);
+    if (moved) {
+      p_.permute_locals(order);
+      records.permute(order);
+    }
   }
   {
     ScopedTimer t(times_.comm);
@@ -502,26 +507,36 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
       inv_mass_[i] = 1.0 / p_.mass[i];
       inv_contact_inertia_[i] = 1.0 / (p_.inertia[i] + p_.mass[i] * p_.radius[i] * p_.radius[i]);
     }
+    set_kick_factors();
     x_at_rebuild_.assign(p_.x.begin(), p_.x.begin() + static_cast<std::ptrdiff_t>(p_.n_local));
     time_at_rebuild_ = time_;
     if (config_.deterministic) {
       // Per local particle, its pair entries ordered by the partner's id, each coded as
       // 2 k + (1 if the particle is the pair's larger id, i.e. receives -F and torque_j).
+      // Counted, then filled into one array (not a vector per particle), then each particle's run sorted.
       const std::size_t n = p_.n_local;
-      std::vector<std::vector<std::pair<GlobalId, std::int64_t>>> per(n);
+      gather_offset_.assign(n + 1, 0);
+      for (std::size_t i = 0; i < n; ++i)
+        for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
+          ++gather_offset_[i + 1];
+          const auto j = static_cast<std::size_t>(pairs_.partner[k]);
+          if (j < n) ++gather_offset_[j + 1];
+        }
+      for (std::size_t i = 0; i < n; ++i) gather_offset_[i + 1] += gather_offset_[i];
+      std::vector<std::pair<GlobalId, std::int64_t>> per(static_cast<std::size_t>(gather_offset_[n]));
+      std::vector<Index> fill(gather_offset_.begin(), gather_offset_.end() - 1);
       for (std::size_t i = 0; i < n; ++i)
         for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
           const auto j = static_cast<std::size_t>(pairs_.partner[k]);
           const bool i_first = p_.gid[i] < p_.gid[j];
-          per[i].emplace_back(p_.gid[j], 2 * static_cast<std::int64_t>(k) + (i_first ? 0 : 1));
-          if (j < n) per[j].emplace_back(p_.gid[i], 2 * static_cast<std::int64_t>(k) + (i_first ? 1 : 0));
+          per[static_cast<std::size_t>(fill[i]++)] = {p_.gid[j], 2 * static_cast<std::int64_t>(k) + (i_first ? 0 : 1)};
+          if (j < n) per[static_cast<std::size_t>(fill[j]++)] = {p_.gid[i], 2 * static_cast<std::int64_t>(k) + (i_first ? 1 : 0)};
         }
-      gather_offset_.assign(n + 1, 0);
-      gather_entry_.clear();
+      gather_entry_.resize(per.size());
       for (std::size_t i = 0; i < n; ++i) {
-        std::sort(per[i].begin(), per[i].end());
-        for (const auto& e : per[i]) gather_entry_.push_back(e.second);
-        gather_offset_[i + 1] = static_cast<Index>(gather_entry_.size());
+        std::sort(per.begin() + gather_offset_[i], per.begin() + gather_offset_[i + 1]);
+        for (Index e = gather_offset_[i]; e < gather_offset_[i + 1]; ++e)
+          gather_entry_[static_cast<std::size_t>(e)] = per[static_cast<std::size_t>(e)].second;
       }
     }
   }
@@ -643,23 +658,47 @@ void Simulation::fail_overlap() const {
   throw parallel::CollectiveError(buf);
 }
 
+void Simulation::set_kick_factors() {
+  const double half_dt = 0.5 * limits_.chosen;
+  half_dt_inv_mass_.resize(p_.n_local);
+  half_dt_inv_inertia_.resize(p_.n_local);
+  for (std::size_t i = 0; i < p_.n_local; ++i) {
+    half_dt_inv_mass_[i] = half_dt / p_.mass[i];
+    half_dt_inv_inertia_[i] = half_dt / p_.inertia[i];
+  }
+}
+
 void Simulation::predict_and_drift(double dt) {
-  const double half_dt = 0.5 * dt;
   double moved2 = 0.0;
   bool non_finite = false;
-  const bool since_rebuild = x_at_rebuild_.size() == p_.n_local;
-  half_kick_v_.resize(p_.n_local);
-  half_kick_omega_.resize(p_.n_local);
-  for (std::size_t i = 0; i < p_.n_local; ++i) {
-    const Vec3 dv = (half_dt / p_.mass[i]) * p_.force[i];
-    const Vec3 v_half = p_.v[i] + dv;
-    p_.x[i] += dt * v_half;
-    p_.v[i] = v_half + dv;
-    p_.omega[i] += (dt / p_.inertia[i]) * p_.torque[i];
+  const std::size_t n = p_.n_local;
+  if (half_dt_inv_mass_.size() != n) set_kick_factors();  // the locals changed outside a rebuild
+  const bool since_rebuild = x_at_rebuild_.size() == n;
+  half_kick_v_.resize(n);
+  half_kick_omega_.resize(n);
+  // The fields' data pointers held in locals: a store through one cannot change them, so they are not
+  // reloaded from the vectors at every particle.
+  Vec3* const x = p_.x.data();
+  Vec3* const v = p_.v.data();
+  Vec3* const omega = p_.omega.data();
+  const Vec3* const force = p_.force.data();
+  const Vec3* const torque = p_.torque.data();
+  const Vec3* const x0 = x_at_rebuild_.data();
+  const double* const hm = half_dt_inv_mass_.data();
+  const double* const hi = half_dt_inv_inertia_.data();
+  Vec3* const kick_v = half_kick_v_.data();
+  Vec3* const kick_omega = half_kick_omega_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 dv = hm[i] * force[i];
+    const Vec3 v_half = v[i] + dv;
+    x[i] += dt * v_half;
+    v[i] = v_half + dv;
+    const double dt_inv_inertia = 2.0 * hi[i];  // dt / I, exactly
+    omega[i] += dt_inv_inertia * torque[i];
     // The prediction dt/2 a(n) that correct() removes; recomputed in step() when a rebuild reorders the locals.
-    half_kick_v_[i] = dv;
-    half_kick_omega_[i] = (half_dt / p_.inertia[i]) * p_.torque[i];
-    const double d2 = since_rebuild ? (p_.x[i] - x_at_rebuild_[i]).squaredNorm() : p_.x[i].squaredNorm();
+    kick_v[i] = dv;
+    kick_omega[i] = hi[i] * torque[i];
+    const double d2 = since_rebuild ? (x[i] - x0[i]).squaredNorm() : x[i].squaredNorm();
     if (d2 <= std::numeric_limits<double>::max())
       moved2 = std::max(moved2, d2);
     else
@@ -669,11 +708,19 @@ void Simulation::predict_and_drift(double dt) {
   drift_non_finite_ = non_finite;
 }
 
-void Simulation::correct(double dt) {
-  const double half_dt = 0.5 * dt;
-  for (std::size_t i = 0; i < p_.n_local; ++i) {
-    p_.v[i] = (p_.v[i] - half_kick_v_[i]) + (half_dt / p_.mass[i]) * p_.force[i];
-    p_.omega[i] = (p_.omega[i] - half_kick_omega_[i]) + (half_dt / p_.inertia[i]) * p_.torque[i];
+void Simulation::correct() {
+  const std::size_t n = p_.n_local;
+  Vec3* const v = p_.v.data();
+  Vec3* const omega = p_.omega.data();
+  const Vec3* const force = p_.force.data();
+  const Vec3* const torque = p_.torque.data();
+  const double* const hm = half_dt_inv_mass_.data();
+  const double* const hi = half_dt_inv_inertia_.data();
+  const Vec3* const kick_v = half_kick_v_.data();
+  const Vec3* const kick_omega = half_kick_omega_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    v[i] = (v[i] - kick_v[i]) + hm[i] * force[i];
+    omega[i] = (omega[i] - kick_omega[i]) + hi[i] * torque[i];
   }
 }
 
@@ -703,14 +750,14 @@ void Simulation::step() {
     half_kick_v_.resize(p_.n_local);
     half_kick_omega_.resize(p_.n_local);
     for (std::size_t i = 0; i < p_.n_local; ++i) {
-      half_kick_v_[i] = (0.5 * dt / p_.mass[i]) * p_.force[i];
-      half_kick_omega_[i] = (0.5 * dt / p_.inertia[i]) * p_.torque[i];
+      half_kick_v_[i] = half_dt_inv_mass_[i] * p_.force[i];
+      half_kick_omega_[i] = half_dt_inv_inertia_[i] * p_.torque[i];
     }
   }
   compute_forces();
   {
     ScopedTimer t(times_.integrate);
-    correct(dt);
+    correct();
   }
   has_stepped_ = true;
   {
@@ -739,11 +786,16 @@ void Simulation::compute_forces() {
   }
   {
     ScopedTimer t(times_.integrate);
-    const std::size_t n = p_.size();
-    for (std::size_t i = 0; i < n; ++i) {
-      p_.force[i] = i < p_.n_local ? Vec3(p_.mass[i] * config_.gravity) : Vec3::Zero();
-      p_.torque[i] = Vec3::Zero();
+    const std::size_t n = p_.size(), n_local = p_.n_local;
+    const Vec3 g = config_.gravity;
+    Vec3* const force = p_.force.data();
+    Vec3* const torque = p_.torque.data();
+    const double* const mass = p_.mass.data();
+    for (std::size_t i = 0; i < n_local; ++i) {
+      force[i] = mass[i] * g;
+      torque[i] = Vec3::Zero();
     }
+    for (std::size_t i = n_local; i < n; ++i) force[i] = torque[i] = Vec3::Zero();
     for (const auto& f : body_forces_) f(p_, p_.n_local, time_);
     if (dimension_ == 2)
       for (std::size_t i = 0; i < p_.n_local; ++i) p_.force[i][2] = 0;

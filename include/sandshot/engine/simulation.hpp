@@ -178,8 +178,9 @@ class Simulation {
   void wall_forces();
   template <contact::Features F>
   void forces_with();
+  void set_kick_factors();  // half_dt_inv_mass_, half_dt_inv_inertia_ of the current locals
   void predict_and_drift(double dt);
-  void correct(double dt);
+  void correct();  // v(n+1) = v(n+1/2) + dt/2 a(n+1): removes the prediction
   bool rebuild_due();
   [[noreturn]] void fail_non_finite() const;
   [[noreturn]] void fail_overlap() const;
@@ -208,6 +209,9 @@ class Simulation {
   bool drift_non_finite_ = false;  // a local's position was not finite after the last drift
   std::vector<double> inv_mass_, inv_contact_inertia_;  // 1/m and 1/(I + m R^2), locals and ghosts
   std::vector<Vec3> half_kick_v_, half_kick_omega_;     // dt/2 a(n) of each local, removed again by correct()
+  // dt/2 / m and dt/2 / I of each local, set at every rebuild (masses change only there): the kicks multiply
+  // instead of dividing, bitwise the same (dt / I is exactly 2 x dt/2 / I).
+  std::vector<double> half_dt_inv_mass_, half_dt_inv_inertia_;
   bool has_stepped_ = false;                             // this object ran a step (ghosts hold predictions)
   double time_at_rebuild_ = 0;
   double skin_ = 0, range_ = 0;
