@@ -56,14 +56,32 @@ void ParticleStore::compact_locals(const std::vector<char>& keep) {
 
 void ParticleStore::permute_locals(const std::vector<Index>& order) {
   if (n_ghost != 0) throw std::logic_error("ParticleStore::permute_locals with ghosts present");
-#define SANDSHOT_PERMUTE_FIELD(type, name, unit, meaning)                          \
-  {                                                                                \
-    std::vector<type> tmp(n_local);                                                \
-    for (std::size_t k = 0; k < n_local; ++k) tmp[k] = name[static_cast<std::size_t>(order[k])]; \
-    name.swap(tmp);                                                                \
+  if (order.size() != n_local) throw std::logic_error("ParticleStore::permute_locals: order does not cover the locals");
+  // In place, one cycle of the permutation at a time: no field is reallocated (new arrays are page-faulted in
+  // at every rebuild and drop the capacity the ghosts are appended into), and a rebuild's order is close to
+  // the identity, so the cycles are short and local.
+  std::vector<char> done(n_local, 0);
+  for (std::size_t k = 0; k < n_local; ++k) {
+    if (done[k]) continue;
+    done[k] = 1;
+    auto from = static_cast<std::size_t>(order[k]);
+    if (from == k) continue;
+#define SANDSHOT_SAVE_FIELD(type, name, unit, meaning) const type saved_##name = name[k];
+    SANDSHOT_PARTICLE_FIELDS(SANDSHOT_SAVE_FIELD)
+#undef SANDSHOT_SAVE_FIELD
+    std::size_t to = k;
+    while (from != k) {
+#define SANDSHOT_MOVE_FIELD(type, name, unit, meaning) name[to] = name[from];
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_MOVE_FIELD)
+#undef SANDSHOT_MOVE_FIELD
+      to = from;
+      done[to] = 1;
+      from = static_cast<std::size_t>(order[to]);
+    }
+#define SANDSHOT_RESTORE_FIELD(type, name, unit, meaning) name[to] = saved_##name;
+    SANDSHOT_PARTICLE_FIELDS(SANDSHOT_RESTORE_FIELD)
+#undef SANDSHOT_RESTORE_FIELD
   }
-  SANDSHOT_PARTICLE_FIELDS(SANDSHOT_PERMUTE_FIELD)
-#undef SANDSHOT_PERMUTE_FIELD
 }
 
 }  // namespace sandshot

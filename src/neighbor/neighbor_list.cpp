@@ -164,26 +164,27 @@ BuildStats build_lists(const ParticleStore& p, int dimension, double skin, doubl
       for (int d = 0; d < 3; ++d)
         ci[d] = std::clamp(static_cast<int>(std::floor((xi[d] - grid.lo[d]) * grid.inv_size[d])), 0, grid.n[d] - 1);
       const std::size_t first = pairs.partner.size();
+      const int x_lo = std::max(ci[0] - 1, 0), x_hi = std::min(ci[0] + 1, grid.n[0] - 1);
+      const double ri = p.radius[i];
       for (int dz = -zr; dz <= zr; ++dz) {
         const int cz = ci[2] + dz;
         if (cz < 0 || cz >= grid.n[2]) continue;
         for (int dy = -1; dy <= 1; ++dy) {
           const int cy = ci[1] + dy;
           if (cy < 0 || cy >= grid.n[1]) continue;
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int cx = ci[0] + dx;
-            if (cx < 0 || cx >= grid.n[0]) continue;
-            const int c = (cz * grid.n[1] + cy) * grid.n[0] + cx;
-            for (Index s = grid.start[c]; s < grid.start[c + 1]; ++s) {
-              const auto j = static_cast<std::size_t>(grid.items[s]);
-              if (j < n_local && j <= i) continue;
-              const double reach = p.radius[i] + p.radius[j] + range + skin;
-              const double r2 = (pos(j) - xi).squaredNorm();
-              if (r2 < reach * reach) {
-                pairs.partner.push_back(static_cast<Index>(j));
-                const double touch = reach - skin;
-                touching += r2 < touch * touch ? 1 : 0;
-              }
+          // The three cells of a row (x - 1, x, x + 1) are consecutive in the grid, so their particles are one
+          // range of items: the same candidates in the same order as cell by cell.
+          const int row = (cz * grid.n[1] + cy) * grid.n[0];
+          const Index s_end = grid.start[row + x_hi + 1];
+          for (Index s = grid.start[row + x_lo]; s < s_end; ++s) {
+            const auto j = static_cast<std::size_t>(grid.items[s]);
+            if (j < n_local && j <= i) continue;
+            const double reach = ri + p.radius[j] + range + skin;
+            const double r2 = (pos(j) - xi).squaredNorm();
+            if (r2 < reach * reach) {
+              pairs.partner.push_back(static_cast<Index>(j));
+              const double touch = reach - skin;
+              touching += r2 < touch * touch ? 1 : 0;
             }
           }
         }

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <map>
 #include <random>
@@ -236,6 +237,40 @@ particles:
 )");
   random_particles(c, 18, 0.0004, 0.0009, 2.0, 8);
   run_and_check(c, 300, "tiny periodic box", 2);
+}
+
+}  // namespace
+
+namespace {
+
+// A rebuild reorders the locals by cell with ParticleStore::permute_locals, in place: every field of new
+// local k must be old local order[k]'s, for fixed points, short and long cycles alike.
+TEST(ParticleStorePermute, InPlaceEqualsGather) {
+  using namespace sandshot;
+  ParticleStore p;
+  const std::size_t n = 257;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = static_cast<double>(i);
+    p.add_local(Vec3(s, 2 * s, 3 * s), Vec3(-s, 0.5, s), Vec3(s, s, -s), 1.0 + s, 2.0 + s, 3.0 + s,
+                static_cast<GlobalId>(1000 + i), static_cast<std::int32_t>(i % 7));
+    p.force[i] = Vec3(4 * s, 0, 1);
+    p.torque[i] = Vec3(0, 5 * s, 2);
+    p.image_shift[i] = Vec3(0, 0, 6 * s);
+  }
+  std::vector<Index> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = static_cast<Index>(k);
+  std::mt19937 rng(5);
+  std::shuffle(order.begin() + 100, order.end(), rng);  // long cycles; the first 100 stay or swap
+  for (std::size_t k = 10; k < 30; k += 2) std::swap(order[k], order[k + 1]);
+  const ParticleStore before = p;
+  p.permute_locals(order);
+  ASSERT_EQ(p.n_local, n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto o = static_cast<std::size_t>(order[k]);
+#define SANDSHOT_CHECK_FIELD(type, name, unit, meaning) EXPECT_EQ(p.name[k], before.name[o]) << #name << " of " << k;
+    SANDSHOT_PARTICLE_FIELDS(SANDSHOT_CHECK_FIELD)
+#undef SANDSHOT_CHECK_FIELD
+  }
 }
 
 }  // namespace
