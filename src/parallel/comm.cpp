@@ -105,6 +105,7 @@ MigrateStats Comm::migrate(ParticleStore& p, neighbor::HistoryRecords& records) 
       ++stats.lost;
       continue;
     }
+    if (nranks == 1) continue;  // every block is mine
     const int dest = dec_.owner(dec_.block_of(x));
     if (dest == me) continue;
     keep[i] = 0;
@@ -322,7 +323,12 @@ void Comm::build_ghosts(ParticleStore& p) {
 void Comm::update_ghosts(ParticleStore& p) {
   const int me = dec_.rank();
   const std::vector<int>& ranks = partners_;
-  std::vector<std::vector<char>> sbuf(ranks.size()), rbuf(ranks.size());
+  // The buffers are kept from step to step (their size changes only at a rebuild): no allocation per step.
+  std::vector<std::vector<char>>& sbuf = send_buf_;
+  std::vector<std::vector<char>>& rbuf = recv_buf_;
+  sbuf.resize(ranks.size());
+  rbuf.resize(ranks.size());
+  for (auto& b : sbuf) b.clear();
   for (const Target& t : send_) {
     if (t.rank == me) continue;
     const auto k = static_cast<std::size_t>(std::lower_bound(ranks.begin(), ranks.end(), t.rank) - ranks.begin());

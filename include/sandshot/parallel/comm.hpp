@@ -76,7 +76,7 @@ class Comm {
   std::vector<int> recv_rank_;         // ranks we receive ghosts from, ascending
   std::vector<std::size_t> recv_count_;
   std::size_t recv_total_ = 0;
-  std::vector<std::vector<char>> send_buf_, recv_buf_;
+  std::vector<std::vector<char>> send_buf_, recv_buf_;  // update_ghosts' messages, kept between steps
   CommTraffic traffic_;
   // Derived from the owner map only (Decomposition::owners_version), kept between rebuilds: the ranks
   // owning blocks next to mine, and per block the (rank, shift) copies its particles go to, filled in for
