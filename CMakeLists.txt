@@ -41,6 +41,7 @@ add_library(sandshot_lib
   src/parallel/comm.cpp
   src/parallel/partition.cpp
   src/parallel/errors.cpp
+  src/io/checked_yaml.cpp
   src/io/config.cpp
   src/io/lammps_data.cpp
   src/io/thermo.cpp

@@ -3,6 +3,7 @@
 // parser asked for, so any key never asked for is reported afterwards as unknown (with the closest
 // known key as a suggestion) instead of being silently ignored.
 #include <sandshot/geometry/stl.hpp>
+#include <sandshot/io/checked_yaml.hpp>
 #include <sandshot/io/config.hpp>
 
 #include <yaml-cpp/yaml.h>
@@ -36,260 +37,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
-
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
-// Per-parse state: the file name for messages, the folder relative paths start from, which tree
-// paths an override created (their YAML marks are meaningless), and every map the parser opened.
-struct Source {
-  std::string file;
-  fs::path base_dir;
-  std::vector<std::pair<std::string, std::string>> created;  // tree path -> the --set path that made it
-
-  struct MapRecord {
-    YAML::Node node;
-    std::string path;
-    std::vector<std::string> asked;  // in the order asked, for stable suggestions
-    bool done = false;               // all keys read: only then can "never read" mean "unknown"
-  };
-  std::vector<std::unique_ptr<MapRecord>> maps;
-
-  std::string where(const std::string& path, const YAML::Mark& mark) const {
-    std::string out = file + ": key '" + path + "'";
-    for (const auto& [made, assignment] : created)
-      if (path == made || path.starts_with(made + "."))
-        return out + " (--set " + assignment + ")";
-    if (!mark.is_null()) out += " (line " + std::to_string(mark.line + 1) + ")";
-    return out;
-  }
-  [[noreturn]] void fail(const std::string& path, const YAML::Mark& mark, const std::string& reason) const {
-    throw ConfigError(where(path, mark) + ": " + reason);
-  }
-};
-
-std::string describe(const YAML::Node& n) {
-  switch (n.Type()) {
-    case YAML::NodeType::Scalar: return "'" + n.Scalar() + "'";
-    case YAML::NodeType::Sequence: return "a sequence";
-    case YAML::NodeType::Map: return "a map";
-    default: return "nothing";
-  }
-}
-
-class Map;
-
-// One value of the tree with its dotted path; typed accessors fail with the path and line.
-class Value {
- public:
-  Value(Source* src, YAML::Node node, std::string path) : src_(src), node_(std::move(node)), path_(std::move(path)) {}
-  const std::string& path() const { return path_; }
-  const YAML::Node& node() const { return node_; }
-  [[noreturn]] void fail(const std::string& reason) const { src_->fail(path_, node_.Mark(), reason); }
-
-  bool is_scalar() const { return node_.IsScalar(); }
-
-  double number() const {
-    if (!node_.IsScalar()) fail("expected a number, got " + describe(node_));
-    std::string s = node_.Scalar();
-    if (!s.empty() && s[0] == '+') s.erase(0, 1);  // YAML allows a leading '+', from_chars does not
-    double v = 0;
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc() || end != s.data() + s.size() || s.empty()) fail("expected a number, got " + describe(node_));
-    if (!std::isfinite(v)) fail("expected a finite number, got " + describe(node_));
-    return v;
-  }
-  long long integer() const {
-    if (!node_.IsScalar()) fail("expected an integer, got " + describe(node_));
-    std::string s = node_.Scalar();
-    if (!s.empty() && s[0] == '+') s.erase(0, 1);
-    long long v = 0;
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec == std::errc() && end == s.data() + s.size() && !s.empty()) return v;
-    // Accept integral floating-point spellings such as 1e6 (common for step counts).
-    double d = 0;
-    const auto [end2, ec2] = std::from_chars(s.data(), s.data() + s.size(), d);
-    if (ec2 == std::errc() && end2 == s.data() + s.size() && !s.empty() && std::isfinite(d) && std::floor(d) == d &&
-        std::abs(d) < 9.0e18)
-      return static_cast<long long>(d);
-    fail("expected an integer, got " + describe(node_));
-  }
-  bool boolean() const {
-    bool v = false;
-    if (!node_.IsScalar() || !YAML::convert<bool>::decode(node_, v)) fail("expected true or false, got " + describe(node_));
-    return v;
-  }
-  std::string string() const {
-    if (!node_.IsScalar()) fail("expected a string, got " + describe(node_));
-    return node_.Scalar();
-  }
-  std::string choice(const std::vector<std::string>& allowed) const {
-    const std::string s = string();
-    if (std::find(allowed.begin(), allowed.end(), s) != allowed.end()) return s;
-    std::string list;
-    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-    fail("unknown value '" + s + "' (allowed: " + list + ")");
-  }
-  std::vector<Value> sequence() const {
-    if (!node_.IsSequence()) fail("expected a sequence, got " + describe(node_));
-    std::vector<Value> out;
-    for (std::size_t i = 0; i < node_.size(); ++i) out.emplace_back(src_, node_[i], join(path_, std::to_string(i)));
-    return out;
-  }
-  // A vector [x, y, z]; [x, y] is accepted in 2-D. In 2-D a non-zero z is an error unless
-  // ignore_z (the domain box), where z is simply dropped.
-  Vec3 vec(int dimension, bool ignore_z = false) const {
-    if (!node_.IsSequence()) fail("expected a vector [x, y" + std::string(dimension == 3 ? ", z]" : "] or [x, y, z]") + ", got " + describe(node_));
-    const auto items = sequence();
-    if (!(items.size() == 3 || (dimension == 2 && items.size() == 2)))
-      fail(dimension == 3 ? "expected 3 numbers [x, y, z], got " + std::to_string(items.size())
-                          : "expected 2 or 3 numbers [x, y(, z)], got " + std::to_string(items.size()));
-    Vec3 v(items[0].number(), items[1].number(), items.size() == 3 ? items[2].number() : 0.0);
-    if (dimension == 2) {
-      if (!ignore_z && v.z() != 0.0) fail("in 2-D the z component must be 0, got " + std::to_string(v.z()));
-      v.z() = 0.0;
-    }
-    return v;
-  }
-  std::vector<Vec3> vec_list(int dimension) const {
-    std::vector<Vec3> out;
-    for (const auto& item : sequence()) out.push_back(item.vec(dimension));
-    return out;
-  }
-  inline Map map() const;
-
- private:
-  Source* src_;
-  YAML::Node node_;
-  std::string path_;
-};
-
-// A map whose reads are recorded.
-class Map {
- public:
-  Map(Source* src, Source::MapRecord* rec) : src_(src), rec_(rec) {}
-  const std::string& path() const { return rec_->path; }
-  [[noreturn]] void fail(const std::string& reason) const { src_->fail(rec_->path, rec_->node.Mark(), reason); }
-
-  std::optional<Value> get(const std::string& key) const {
-    if (std::find(rec_->asked.begin(), rec_->asked.end(), key) == rec_->asked.end()) rec_->asked.push_back(key);
-    const YAML::Node& node = rec_->node;
-    YAML::Node child = node[key];
-    if (!child.IsDefined() || child.IsNull()) return std::nullopt;  // "key:" with no value counts as absent
-    return Value(src_, child, join(rec_->path, key));
-  }
-  bool has(const std::string& key) const { return get(key).has_value(); }
-  Value need(const std::string& key) const {
-    auto v = get(key);
-    if (!v) src_->fail(join(rec_->path, key), rec_->node.Mark(), "missing required key");
-    return *v;
-  }
-  double number(const std::string& key, double fallback) const {
-    auto v = get(key);
-    return v ? v->number() : fallback;
-  }
-  bool boolean(const std::string& key, bool fallback) const {
-    auto v = get(key);
-    return v ? v->boolean() : fallback;
-  }
-  // Every entry, in document order; all count as read (for maps keyed by user names).
-  std::vector<std::pair<std::string, Value>> entries() const {
-    std::vector<std::pair<std::string, Value>> out;
-    for (auto it = rec_->node.begin(); it != rec_->node.end(); ++it) {
-      const std::string key = it->first.Scalar();
-      rec_->asked.push_back(key);
-      out.emplace_back(key, Value(src_, it->second, join(rec_->path, key)));
-    }
-    return out;
-  }
-  void done() const { rec_->done = true; }
-
- private:
-  Source* src_;
-  Source::MapRecord* rec_;
-};
-
-Map Value::map() const {
-  if (!node_.IsMap()) fail("expected a map, got " + describe(node_));
-  std::set<std::string> seen;
-  for (auto it = node_.begin(); it != node_.end(); ++it) {
-    if (!it->first.IsScalar()) src_->fail(path_, it->first.Mark(), "map keys must be plain names");
-    if (!seen.insert(it->first.Scalar()).second)
-      src_->fail(join(path_, it->first.Scalar()), it->first.Mark(), "duplicate key");
-  }
-  auto rec = std::make_unique<Source::MapRecord>();
-  rec->node = node_;
-  rec->path = path_;
-  src_->maps.push_back(std::move(rec));
-  return Map(src_, src_->maps.back().get());
-}
-
-// The first (by line) key present in a finished map but never read, as an error; nullopt if none.
-std::optional<ConfigError> unknown_key(const Source& src, bool only_done) {
-  std::optional<ConfigError> first;
-  int first_line = std::numeric_limits<int>::max();
-  for (const auto& rec : src.maps) {
-    if (only_done && !rec->done) continue;
-    for (auto it = rec->node.begin(); it != rec->node.end(); ++it) {
-      const std::string key = it->first.Scalar();
-      if (std::find(rec->asked.begin(), rec->asked.end(), key) != rec->asked.end()) continue;
-      const YAML::Mark mark = it->first.Mark();
-      // Keys an override created have no real line: report those first.
-      const int line = src.where(join(rec->path, key), mark).find("(--set") != std::string::npos ? -1 : mark.line;
-      if (first && line >= first_line) continue;
-      std::string reason = "unknown key";
-      std::size_t best = std::numeric_limits<std::size_t>::max();
-      std::string suggestion;
-      for (const auto& known : rec->asked) {
-        const std::size_t d = edit_distance(key, known);
-        if (d < best) best = d, suggestion = known;
-      }
-      // Suggest only near misses: a suggestion unrelated to the typo misleads.
-      if (!suggestion.empty() && best <= std::max<std::size_t>(2, key.size() / 3) && best < key.size())
-        reason += " (did you mean '" + join(rec->path, suggestion) + "'?)";
-      first = ConfigError(src.where(join(rec->path, key), mark) + ": " + reason);
-      first_line = line;
-    }
-  }
-  return first;
-}
-
-void require(bool ok, const Value& v, const std::string& reason) {
-  if (!ok) v.fail(reason);
-}
-double positive(const Value& v) {
-  const double x = v.number();
-  require(x > 0, v, "must be positive, got " + v.node().Scalar());
-  return x;
-}
-double non_negative(const Value& v) {
-  const double x = v.number();
-  require(x >= 0, v, "must not be negative, got " + v.node().Scalar());
-  return x;
-}
-long positive_long(const Value& v) {
-  const long long x = v.integer();
-  require(x > 0, v, "must be a positive integer, got " + v.node().Scalar());
-  return static_cast<long>(x);
-}
-long non_negative_long(const Value& v) {
-  const long long x = v.integer();
-  require(x >= 0, v, "must not be negative, got " + v.node().Scalar());
-  return static_cast<long>(x);
-}
+using checked::describe;
+using checked::join;
+using checked::Map;
+using checked::non_negative;
+using checked::non_negative_long;
+using checked::positive;
+using checked::positive_long;
+using checked::require;
+using checked::Value;
+using Source = checked::File;
 
 int used_axes(int dimension) { return dimension == 2 ? 2 : 3; }
 const char* axis_name(int k) { return k == 0 ? "x" : k == 1 ? "y" : "z"; }
@@ -306,67 +63,123 @@ class Parser {
  public:
   explicit Parser(Source& src) : src_(src) {}
 
+  // Each section, and each entry of a list or of named entries, is read on its own: a mistake abandons
+  // that entry only, so that one run reports every mistake of the file (File::finish). Sections that are
+  // checked against others (walls, particles, sources... against the domain and the materials) are read
+  // only when those parsed; the checks across sections run only on a case without other errors, as their
+  // inputs may be missing otherwise.
   CaseConfig parse(const YAML::Node& root_node) {
     CaseConfig cfg;
-    cfg.file = src_.file;
-    const Value root_value(&src_, root_node, "");
-    if (!root_node.IsMap()) throw ConfigError(src_.file + ": the case file must be a YAML map of sections, got " + describe(root_node));
-    const Map root = root_value.map();
-
-    if (auto v = root.get("dimension")) {
-      const long long d = v->integer();
-      if (d != 2 && d != 3) v->fail("must be 2 or 3, got " + v->node().Scalar());
-      cfg.dimension = static_cast<int>(d);
+    cfg.file = src_.name();
+    if (!root_node.IsMap()) {
+      src_.record_message(src_.name() + ": the case file must be a YAML map of sections, got " + describe(root_node));
+      return cfg;
     }
+    const Map root = src_.root(root_node).map();
+    const auto section = [&](auto&& read) { return src_.attempt(read); };
+
+    bool base_ok = section([&] {
+      if (auto v = root.get("dimension")) {
+        const long long d = v->integer();
+        if (d != 2 && d != 3) v->fail("must be 2 or 3, got " + v->node().Scalar());
+        cfg.dimension = static_cast<int>(d);
+      }
+    });
     dim_ = cfg.dimension;
-    cfg.domain = domain(root.need("domain"));
-    cfg.time = time(root.need("time"));
-    if (auto v = root.get("gravity")) cfg.gravity = v->vec(dim_);
-    if (auto v = root.get("seed")) {
-      const long long s = v->integer();
-      require(s >= 0, *v, "must not be negative, got " + v->node().Scalar());
-      cfg.seed = static_cast<std::uint64_t>(s);
+    base_ok = section([&] { cfg.domain = domain(root.need("domain")); }) && base_ok;
+    section([&] { cfg.time = time(root.need("time")); });
+    section([&] {
+      if (auto v = root.get("gravity")) cfg.gravity = v->vec(dim_);
+    });
+    section([&] {
+      if (auto v = root.get("seed")) {
+        const long long s = v->integer();
+        require(s >= 0, *v, "must not be negative, got " + v->node().Scalar());
+        cfg.seed = static_cast<std::uint64_t>(s);
+      }
+    });
+    section([&] { cfg.deterministic = root.boolean("deterministic", false); });
+    section([&] {
+      if (auto v = root.get("pair_kernel"))
+        cfg.pair_kernel = v->choice({"simd", "scalar"}) == "simd" ? CaseConfig::PairKernel::simd : CaseConfig::PairKernel::scalar;
+    });
+    section([&] {
+      if (auto v = root.get("two_d_body")) {
+        if (dim_ != 2) v->fail("applies to dimension: 2 only");
+        cfg.two_d_body = v->choice({"cylinder", "sphere"}) == "cylinder" ? sandshot::TwoDBody::cylinder : sandshot::TwoDBody::sphere;
+      }
+    });
+    base_ok = section([&] { cfg.materials = materials(root.need("materials")); }) && base_ok;
+    section([&] {
+      if (auto v = root.get("contact")) cfg.model = model(*v);
+    });
+    section([&] {
+      if (auto v = root.get("neighbor")) {
+        const Map m = v->map();
+        section([&] {
+          if (auto s = m.get("skin")) cfg.neighbor.skin = non_negative(*s);
+        });
+        section([&] {
+          if (auto s = m.get("max_radius")) cfg.neighbor.max_radius = non_negative(*s);
+        });
+        section([&] {
+          if (auto s = m.get("min_radius")) cfg.neighbor.min_radius = non_negative(*s);
+        });
+        m.done();
+      }
+    });
+    section([&] {
+      if (auto v = root.get("balance")) {
+        const Map m = v->map();
+        section([&] {
+          if (auto s = m.get("method")) cfg.balance.method = s->choice({"metis", "slab", "none"});
+        });
+        section([&] {
+          if (auto s = m.get("check_every")) cfg.balance.check_every = positive_long(*s);
+        });
+        section([&] {
+          if (auto s = m.get("threshold")) cfg.balance.threshold = positive(*s);
+        });
+        m.done();
+      }
+    });
+    section([&] {
+      if (auto v = root.get("output")) cfg.output = output(*v);
+    });
+    section([&] {
+      if (auto v = root.get("effects")) cfg.effects = effects(*v);
+    });
+    // Each entry of a list on its own.
+    const auto each = [&](const char* key, auto&& read) {
+      section([&] {
+        if (auto v = root.get(key)) {
+          const auto items = v->sequence();
+          for (std::size_t i = 0; i < items.size(); ++i) section([&] { read(items[i], i); });
+        }
+      });
+    };
+    std::optional<Value> inter;
+    if (base_ok) {
+      each("walls", [&](const Value& item, std::size_t) { cfg.walls.push_back(wall(item, cfg)); });
+      each("particles", [&](const Value& item, std::size_t) { cfg.particles.push_back(particle_block(item, cfg)); });
+      section([&] { inter = root.get("interactions"); });
+      each("interactions", [&](const Value& item, std::size_t) { cfg.interactions.push_back(interaction(item, cfg)); });
+      each("sources", [&](const Value& item, std::size_t i) { cfg.sources.push_back(source(item, i, cfg)); });
+      const std::size_t errors_before = src_.error_count();
+      const bool probes_ok = section([&] {
+        if (auto v = root.get("probes")) cfg.probes = probes(*v, cfg);
+      }) && src_.error_count() == errors_before;
+      section([&] {
+        if (auto v = root.get("stop")) cfg.stop = stop(*v, cfg, probes_ok);
+      });
+    } else {
+      for (const char* key : {"walls", "particles", "interactions", "sources", "probes", "stop"}) root.get(key);
     }
-    cfg.deterministic = root.boolean("deterministic", false);
-    if (auto v = root.get("pair_kernel"))
-      cfg.pair_kernel = v->choice({"simd", "scalar"}) == "simd" ? CaseConfig::PairKernel::simd : CaseConfig::PairKernel::scalar;
-    if (auto v = root.get("two_d_body")) {
-      if (dim_ != 2) v->fail("applies to dimension: 2 only");
-      cfg.two_d_body = v->choice({"cylinder", "sphere"}) == "cylinder" ? sandshot::TwoDBody::cylinder : sandshot::TwoDBody::sphere;
-    }
-    cfg.materials = materials(root.need("materials"));
-    if (auto v = root.get("contact")) cfg.model = model(*v);
-    if (auto v = root.get("walls"))
-      for (const auto& item : v->sequence()) cfg.walls.push_back(wall(item, cfg));
-    if (auto v = root.get("particles"))
-      for (const auto& item : v->sequence()) cfg.particles.push_back(particle_block(item, cfg));
-    std::optional<Value> inter = root.get("interactions");
-    if (inter)
-      for (const auto& item : inter->sequence()) cfg.interactions.push_back(interaction(item, cfg));
-    if (auto v = root.get("neighbor")) {
-      const Map m = v->map();
-      if (auto s = m.get("skin")) cfg.neighbor.skin = non_negative(*s);
-      if (auto s = m.get("max_radius")) cfg.neighbor.max_radius = non_negative(*s);
-      if (auto s = m.get("min_radius")) cfg.neighbor.min_radius = non_negative(*s);
-      m.done();
-    }
-    if (auto v = root.get("balance")) {
-      const Map m = v->map();
-      if (auto s = m.get("method")) cfg.balance.method = s->choice({"metis", "slab", "none"});
-      if (auto s = m.get("check_every")) cfg.balance.check_every = positive_long(*s);
-      if (auto s = m.get("threshold")) cfg.balance.threshold = positive(*s);
-      m.done();
-    }
-    if (auto v = root.get("output")) cfg.output = output(*v);
-    if (auto v = root.get("sources"))
-      for (const auto& item : v->sequence()) cfg.sources.push_back(source(item, cfg));
-    if (auto v = root.get("probes")) cfg.probes = probes(*v, cfg);
-    if (auto v = root.get("stop")) cfg.stop = stop(*v, cfg);
-    if (auto v = root.get("effects")) cfg.effects = effects(*v);
     root.done();
-
-    check_pairs(cfg, inter, root);
-    check_list_particles(cfg);
+    if (!src_.failed()) {
+      section([&] { check_pairs(cfg, inter, root); });
+      section([&] { check_list_particles(cfg); });
+    }
     return cfg;
   }
 
@@ -425,16 +238,19 @@ class Parser {
     const Map m = v.map();
     std::vector<MaterialConfig> out;
     for (const auto& [name, value] : m.entries()) {
-      const Map p = value.map();
       MaterialConfig mat;
       mat.name = name;
-      mat.material.youngs_modulus = positive(p.need("youngs_modulus"));
-      const Value nu = p.need("poisson_ratio");
-      mat.material.poisson_ratio = nu.number();
-      require(mat.material.poisson_ratio > -1.0 && mat.material.poisson_ratio < 0.5, nu,
-              "must be in (-1, 0.5), got " + nu.node().Scalar());
-      mat.material.density = positive(p.need("density"));
-      p.done();
+      // A material with a mistake still defines its name: the pairs and walls naming it are checked.
+      src_.attempt([&] {
+        const Map p = value.map();
+        mat.material.youngs_modulus = positive(p.need("youngs_modulus"));
+        const Value nu = p.need("poisson_ratio");
+        mat.material.poisson_ratio = nu.number();
+        require(mat.material.poisson_ratio > -1.0 && mat.material.poisson_ratio < 0.5, nu,
+                "must be in (-1, 0.5), got " + nu.node().Scalar());
+        mat.material.density = positive(p.need("density"));
+        p.done();
+      });
       out.push_back(mat);
     }
     m.done();
@@ -633,7 +449,7 @@ class Parser {
 
   fs::path resolve(const std::string& file) const {
     const fs::path p(file);
-    return (p.is_absolute() ? p : src_.base_dir / p).lexically_normal();
+    return (p.is_absolute() ? p : src_.base_dir() / p).lexically_normal();
   }
 
   WallConfig wall(const Value& v, const CaseConfig& cfg) {
@@ -846,8 +662,7 @@ class Parser {
   }
 
   // `sources:` (cases): a typed entry per source.
-  SourceConfig source(const Value& v, const CaseConfig& cfg) {
-    const std::size_t index = cfg.sources.size();
+  SourceConfig source(const Value& v, std::size_t index, const CaseConfig& cfg) {
     const Map m = v.map();
     SourceConfig s;
     s.kind = m.need("type").choice({"line", "slot"});
@@ -882,7 +697,8 @@ class Parser {
               (x[k] - s.max_radius() < cfg.domain.lo[k] || x[k] + s.max_radius() > cfg.domain.hi[k]))
             tv.fail(std::string("the injection segment (with the radius) reaches outside the domain on ") + axis_name(k));
       // The neighbour cutoff must allow the radius (checked against the initial particles and
-      // neighbor.max_radius; the engine also sizes it from the sources).
+      // neighbor.max_radius; the engine also sizes it from the sources), when all of those parsed.
+      if (src_.failed()) return s;
       double largest = cfg.neighbor.max_radius;
       bool unknown = false;
       for (const auto& b : cfg.particles) {
@@ -893,7 +709,8 @@ class Parser {
         rv.fail("radius " + std::to_string(s.max_radius()) + " exceeds the largest radius the neighbour cutoff is sized for (" +
                 std::to_string(largest) + "); set neighbor.max_radius");
     }
-    // Its particles meet each other and every wall material.
+    // Its particles meet each other and every wall material (when all interactions parsed).
+    if (src_.failed()) return s;
     if (!cfg.interaction(s.material, s.material))
       mv.fail("no interaction for the pair (" + s.material + ", " + s.material + "): particles of this source meet each other");
     for (const auto& w : cfg.walls) {
@@ -1121,14 +938,19 @@ class Parser {
   std::vector<RegionConfig> regions(const Value& v, const CaseConfig& cfg) {
     std::vector<RegionConfig> out;
     const Map m = v.map();
-    for (const auto& [name, rv] : m.entries()) {
+    for (const auto& entry : m.entries()) {
+      const Value& rv = entry.second;
       RegionConfig r;
-      r.name = plain_name(rv, name);
-      std::optional<Value> hv;
-      static_cast<BoxXY&>(r) = box_xy(rv, &hv);
-      for (int k = 0; k < 2; ++k)
-        if (r.lo[static_cast<std::size_t>(k)] < cfg.domain.lo[k] - 1e-12 || r.hi[static_cast<std::size_t>(k)] > cfg.domain.hi[k] + 1e-12)
-          hv->fail(std::string("the region reaches outside the domain on ") + axis_name(k));
+      r.name = entry.first;
+      // A region with a mistake still defines its name: the events naming it are checked.
+      src_.attempt([&] {
+        plain_name(rv, r.name);
+        std::optional<Value> hv;
+        static_cast<BoxXY&>(r) = box_xy(rv, &hv);
+        for (int k = 0; k < 2; ++k)
+          if (r.lo[static_cast<std::size_t>(k)] < cfg.domain.lo[k] - 1e-12 || r.hi[static_cast<std::size_t>(k)] > cfg.domain.hi[k] + 1e-12)
+            hv->fail(std::string("the region reaches outside the domain on ") + axis_name(k));
+      });
       out.push_back(r);
     }
     m.done();
@@ -1147,9 +969,14 @@ class Parser {
     for (const auto& r : p.regions) region_names.push_back(r.name);
     if (auto ev = m.get("events")) {
       const Map em = ev->map();
-      for (const auto& [name, e] : em.entries()) {
+      for (const auto& entry : em.entries()) {
+        const std::string& name = entry.first;
+        const Value& e = entry.second;
         FillEventConfig c;
-        c.name = plain_name(e, name);
+        c.name = name;
+        // An event with a mistake still defines its name: the front and stop entries naming it are checked.
+        src_.attempt([&] {
+        plain_name(e, name);
         if (name.size() > 7 && name.compare(name.size() - 7, 7, "_robust") == 0)
           e.fail("event names must not end in '_robust' (that suffix names an event's robust variant)");
         // Event times are written under their names beside the run's other observables.
@@ -1165,6 +992,7 @@ class Parser {
         if (!p.region(c.region)) rv.fail("unknown region '" + c.region + "' (" + known_list(region_names) + " under probes.regions)");
         if (auto t = q.get("fill_fraction")) c.fill_fraction = positive(*t);
         q.done();
+        });
         f.events.push_back(c);
       }
       em.done();
@@ -1217,9 +1045,21 @@ class Parser {
   ProbesConfig probes(const Value& v, const CaseConfig& cfg) {
     const Map m = v.map();
     ProbesConfig p;
-    if (auto rv = m.get("regions")) p.regions = regions(*rv, cfg);
-    if (auto fv = m.get("filling")) p.filling = filling(*fv, p);
-    if (auto fv = m.get("flow_front")) p.flow_front = flow_front(*fv, p, cfg);
+    src_.attempt([&] {
+      if (auto rv = m.get("regions")) p.regions = regions(*rv, cfg);
+    });
+    src_.attempt([&] {
+      if (auto fv = m.get("filling")) p.filling = filling(*fv, p);
+    });
+    src_.attempt([&] {
+      if (auto fv = m.get("flow_front")) p.flow_front = flow_front(*fv, p, cfg);
+    });
+    src_.attempt([&] { pile(m, p); });
+    m.done();
+    return p;
+  }
+
+  void pile(const Map& m, ProbesConfig& p) {
     if (auto pv = m.get("pile")) {
       const Map q = pv->map();
       PileProbeConfig& c = p.pile;
@@ -1251,21 +1091,30 @@ class Parser {
       }
       q.done();
     }
-    m.done();
-    return p;
   }
 
   // `stop:` (cases): early-stop criteria.
-  StopConfig stop(const Value& v, const CaseConfig& cfg) {
+  // probes_ok: the probes parsed, so an event name can be checked against them.
+  StopConfig stop(const Value& v, const CaseConfig& cfg, bool probes_ok) {
     const Map m = v.map();
     StopConfig s;
+    src_.attempt([&] { after_event(m, s, cfg, probes_ok); });
+    src_.attempt([&] {
+      if (auto o = m.get("max_overlap")) s.max_overlap = positive(*o);
+    });
+    src_.attempt([&] { at_rest(m, s); });
+    m.done();
+    return s;
+  }
+
+  void after_event(const Map& m, StopConfig& s, const CaseConfig& cfg, bool probes_ok) {
     if (auto av = m.get("after_event")) {
       const Map a = av->map();
       AfterEventConfig& c = s.after_event;
       c.enabled = true;
       const Value ev = a.need("event");
       c.event = ev.string();
-      if (cfg.probes.event_index(c.event) < 0) {
+      if (probes_ok && cfg.probes.event_index(c.event) < 0) {
         std::vector<std::string> names;
         for (const auto& e : cfg.probes.filling.events) names.push_back(e.name), names.push_back(e.name + "_robust");
         ev.fail("unknown event '" + c.event + "' (" + known_list(names) + " under probes.filling.events)");
@@ -1273,7 +1122,9 @@ class Parser {
       if (auto d = a.get("delay")) c.delay = non_negative(*d);
       a.done();
     }
-    if (auto o = m.get("max_overlap")) s.max_overlap = positive(*o);
+  }
+
+  void at_rest(const Map& m, StopConfig& s) {
     if (auto av = m.get("at_rest")) {
       const Map a = av->map();
       AtRestConfig& c = s.at_rest;
@@ -1285,8 +1136,6 @@ class Parser {
       if (auto e = a.get("every")) c.every = positive_long(*e);
       a.done();
     }
-    m.done();
-    return s;
   }
 
   // Every pair of materials that can meet needs an interaction: particle-particle for all
@@ -1360,7 +1209,10 @@ class Parser {
 // Put each override into the tree: map keys (created when missing) or sequence indices.
 void apply_override(YAML::Node& root, const Override& o, Source& src) {
   const std::string assignment = o.path + "=" + o.value;
-  const auto bad = [&](const std::string& reason) { throw ConfigError(src.file + ": --set " + assignment + ": " + reason); };
+  const auto bad = [&](const std::string& reason) {
+    src.record_message(src.name() + ": --set " + assignment + ": " + reason, -1);
+    throw checked::Skip{};
+  };
   std::vector<std::string> segments;
   std::stringstream ss(o.path);
   for (std::string seg; std::getline(ss, seg, '.');) {
@@ -1377,7 +1229,7 @@ void apply_override(YAML::Node& root, const Override& o, Source& src) {
   // Messages about anything at or below the first node this override made name the --set, not a line.
   bool recorded = false;
   const auto record = [&](const std::string& p) {
-    if (!recorded) src.created.emplace_back(p, assignment);
+    if (!recorded) src.created_by_override(p, assignment);
     recorded = true;
   };
   YAML::Node cur;
@@ -1447,17 +1299,11 @@ void absolutise_paths(YAML::Node& root, const CaseConfig& cfg) {
 }
 
 CaseConfig parse_tree(YAML::Node root, Source& src, const std::vector<Override>& overrides) {
-  for (const auto& o : overrides) apply_override(root, o, src);
+  for (const auto& o : overrides) src.attempt([&] { apply_override(root, o, src); });
   Parser parser(src);
   CaseConfig cfg;
-  try {
-    cfg = parser.parse(root);
-  } catch (const ConfigError&) {
-    // A misspelt key often surfaces first as a missing one: report the misspelling instead.
-    if (auto unknown = unknown_key(src, true)) throw *unknown;
-    throw;
-  }
-  if (auto unknown = unknown_key(src, false)) throw *unknown;
+  src.attempt([&] { cfg = parser.parse(root); });
+  src.finish();  // throws every mistake found
   absolutise_paths(root, cfg);
   YAML::Emitter out;
   out << root;
@@ -1466,11 +1312,9 @@ CaseConfig parse_tree(YAML::Node root, Source& src, const std::vector<Override>&
 }
 
 CaseConfig parse_with(const std::string& file, const std::function<YAML::Node()>& load, const std::vector<Override>& overrides) {
-  Source src;
-  src.file = file;
   std::error_code ec;
   const fs::path parent = fs::path(file).parent_path();
-  src.base_dir = fs::absolute(parent.empty() ? fs::path(".") : parent, ec).lexically_normal();
+  Source src(file, fs::absolute(parent.empty() ? fs::path(".") : parent, ec).lexically_normal());
   YAML::Node root;
   try {
     root = load();

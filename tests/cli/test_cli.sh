@@ -45,6 +45,27 @@ expect misspelt_key 1 "typo.yaml: key 'time.edn' \(line [0-9]+\): unknown key \(
 sed 's/poisson_ratio: 0.3, density: 2500/poisson_ratio: 0.7, density: 2500/' "$src/cases/examples/pile_2d.yaml" > "$work/nu.yaml"
 expect bad_poisson 1 "nu.yaml: key 'materials.sand.poisson_ratio'.*\(-1, 0.5\)" -- "$exe" check "$work/nu.yaml"
 expect bad_override 1 "unknown key" -- "$exe" check "$src/cases/examples/pile_2d.yaml" --set time.frobnicate=1
+# Three independent mistakes (a misspelt key, a wrong type, a value out of range): all three in one run,
+# each with its line, in file order, under a count.
+sed -e 's/^time: {end: 0.5, dt: auto}/time: {edn: 0.5, dt: auto}/' -e 's/^seed: 12345/seed: twelve/' \
+  -e 's/poisson_ratio: 0.3, density: 2500/poisson_ratio: 0.7, density: 2500/' "$src/cases/examples/pile_2d.yaml" > "$work/three.yaml"
+three=$("$exe" check "$work/three.yaml" 2>&1)
+three_rc=$?
+expect_three() {  # expect_three NAME PATTERN: a line of that run
+  if [ "$three_rc" -eq 0 ] || ! grep -qE -- "$2" <<<"$three"; then
+    echo "FAIL $1: rc=$three_rc, output did not match /$2/:"
+    echo "$three" | head -6
+    fails=$((fails + 1))
+  else
+    pass=$((pass + 1))
+  fi
+}
+expect_three three_errors_count "three.yaml: 3 errors:"
+expect_three three_errors_misspelt "^[^ ]*/three.yaml: key 'time.edn' \(line 4\): unknown key \(did you mean 'time.end'\?\)$"
+expect_three three_errors_type "^[^ ]*/three.yaml: key 'seed' \(line 6\): expected an integer, got 'twelve'$"
+expect_three three_errors_range "^[^ ]*/three.yaml: key 'materials.sand.poisson_ratio' \(line 8\): must be in \(-1, 0.5\), got 0.7$"
+order=$(grep -oE '\(line [0-9]+\)' <<<"$three" | grep -oE '[0-9]+' | tr '\n' ' ')
+if [ "$order" = "4 6 8 " ]; then pass=$((pass + 1)); else echo "FAIL three_errors_order: lines '$order'"; fails=$((fails + 1)); fi
 expect dt_too_large 1 "key 'time.dt'.*exceeds the stability limit" -- "$exe" check "$src/cases/examples/pile_2d.yaml" --set time.dt=1.0e-3
 expect dt_forced 0 "forced above the limit" -- "$exe" check "$src/cases/examples/pile_2d.yaml" --set time.dt=1.0e-3 --set time.force_dt=true
 cat > "$work/stl.yaml" <<YAML

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -425,6 +426,46 @@ TEST(ConfigErrors, ParseErrorsNameTheFile) {
   } catch (const ConfigError& e) {
     expect_contains(e.what(), {"/nonexistent/dir/case.yaml", "cannot open"});
   }
+}
+
+// Every mistake of a file in one run, in file order, each with its line: a wrong type, a value out of
+// range and a misspelt key in three sections. The material with the mistake still defines its name, so
+// the interactions naming it give no second error.
+TEST(ConfigErrors, EveryMistakeOfAFileAtOnce) {
+  std::string text = edit(kCase, "seed: 7", "seed: seven");
+  text = edit(text, "sand: {youngs_modulus: 1.7e10, poisson_ratio: 0.3,", "sand: {youngs_modulus: 1.7e10, poisson_ratio: 0.7,");
+  text = edit(text, "output: {thermo_every: 500,", "output: {thermo_evry: 500,");
+  EXPECT_EQ(error_of(text),
+            "case.yaml: 3 errors:\n"
+            "case.yaml: key 'seed' (line 13): expected an integer, got 'seven'\n"
+            "case.yaml: key 'materials.sand.poisson_ratio' (line 16): must be in (-1, 0.5), got 0.7\n"
+            "case.yaml: key 'output.thermo_evry' (line 35): unknown key (did you mean 'output.thermo_every'?)");
+  // One mistake reads as before: the single message, no count.
+  EXPECT_EQ(error_of(edit(kCase, "seed: 7", "seed: seven")), "case.yaml: key 'seed' (line 13): expected an integer, got 'seven'");
+}
+
+// Entries of a list are read one by one: a mistake in one wall does not hide one in the next, and a
+// broken --set is reported beside the file's mistakes (first: it has no line).
+TEST(ConfigErrors, EachEntryAndOverrideReportsItsOwn) {
+  std::string text = edit(kCase, "normal: [0, 2, 0], material: steel}", "normal: [0, 2, 0], material: steal}");
+  text = edit(text, "velocity: [0, 0.1, 0], remove_at: 0.2}", "velocity: [0, 0.1, 0], remove_at: -1}");
+  const std::string msg = error_of(text, {parse_override("output.track.every=0")});
+  EXPECT_EQ(msg,
+            "case.yaml: 3 errors:\n"
+            "case.yaml: key 'output.track.every' (--set output.track.every=0): must be a positive integer, got 0\n"
+            "case.yaml: key 'walls.0.material' (line 27): unknown material 'steal' (defined: sand, steel)\n"
+            "case.yaml: key 'walls.1.remove_at' (line 28): must not be negative, got -1");
+}
+
+// At most 20 errors are listed, the rest counted.
+TEST(ConfigErrors, ListIsCappedWithACount) {
+  std::string extra;
+  for (int i = 0; i < 25; ++i) extra += "  colour" + std::to_string(i) + ": red\n";
+  const std::string msg = error_of(edit(kCase, "  max_impact_speed: 2.0\n", "  max_impact_speed: 2.0\n" + extra));
+  EXPECT_EQ(msg.rfind("case.yaml: 25 errors:\n", 0), 0u) << msg;
+  EXPECT_EQ(std::count(msg.begin(), msg.end(), '\n'), 21) << msg;  // 20 errors and the count
+  expect_contains(msg, {"key 'time.colour0' (line 12): unknown key", "key 'time.colour19' (line 31)", "\n... and 5 more"});
+  EXPECT_EQ(msg.find("colour20"), std::string::npos) << msg;
 }
 
 TEST(ConfigUnknownKeys, ReportLineAndSuggestion) {

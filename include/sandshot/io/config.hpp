@@ -1,11 +1,13 @@
 #pragma once
 // The case file: a typed, validated description of one simulation. Parsed from YAML in one place
 // (src/io/config.cpp); every key is documented with unit and default in cases/README.md. Unknown or
-// misspelt keys, wrong types and out-of-range values are errors naming file, key (and line) and reason.
+// misspelt keys, wrong types and out-of-range values are errors naming file, key (and line) and reason;
+// every mistake of a file is reported at once (io/checked_yaml.hpp).
 #include <sandshot/contact/hertz_mindlin.hpp>
 #include <sandshot/core/particles.hpp>
 #include <sandshot/core/vec.hpp>
 #include <sandshot/geometry/walls.hpp>
+#include <sandshot/io/config_error.hpp>
 
 #include <array>
 #include <limits>
@@ -16,12 +18,6 @@
 #include <vector>
 
 namespace sandshot::io {
-
-// Error in a case file: what() reads "FILE: key 'a.b.c' (line N): reason".
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct DomainConfig {
   Vec3 lo = Vec3::Zero();                 // m
