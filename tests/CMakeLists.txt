@@ -8,6 +8,7 @@ add_executable(sandshot_unit_tests
   unit/test_geometry.cpp
   unit/test_stl.cpp
   unit/test_config.cpp
+  unit/test_input_files.cpp
   unit/test_lammps_data.cpp
   unit/test_contact_law.cpp
   unit/test_contact_batch.cpp

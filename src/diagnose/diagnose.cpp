@@ -3,6 +3,7 @@
 #include <sandshot/cases/probes.hpp>
 #include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/engine/run.hpp>
+#include <sandshot/io/checked_yaml.hpp>
 #include <sandshot/io/config.hpp>
 #include <sandshot/parallel/collectives.hpp>
 #include <sandshot/parallel/errors.hpp>
@@ -85,28 +86,6 @@ bool safe_folder_name(const std::string& name) {
   if (name.empty() || name.size() > 64 || name[0] == '-') return false;
   return std::all_of(name.begin(), name.end(),
                      [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '-'; });
-}
-
-// The scalar at `key` as text/number, or an error naming the file and the key (never yaml-cpp's
-// bare "bad conversion").
-std::string text_at(const YAML::Node& n, const std::string& file, const std::string& key) {
-  if (!n.IsScalar())
-    throw std::runtime_error(file + ": " + key + ": expected a text value, got " +
-                             (n.IsSequence() ? "a sequence"
-                              : n.IsMap()    ? "a map"
-                                             : "nothing"));
-  return n.Scalar();
-}
-double number_at(const YAML::Node& n, const std::string& file, const std::string& key) {
-  const std::string s = text_at(n, file, key);
-  double v = 0;
-  try {
-    v = n.as<double>();
-  } catch (const YAML::Exception&) {
-    throw std::runtime_error(file + ": " + key + ": expected a number, got '" + s + "'");
-  }
-  if (!std::isfinite(v)) throw std::runtime_error(file + ": " + key + ": expected a finite number, got '" + s + "'");
-  return v;
 }
 
 std::string request_text(const std::string& case_file, const std::vector<std::string>& sets) {
@@ -195,118 +174,127 @@ const EffectSpec* Catalogue::find(const std::string& name) const {
   return nullptr;
 }
 
-static Catalogue load_catalogue_checked(const std::string& path);
-
+// Read through the checked reader (io/checked_yaml.hpp): every mistake of the file is reported at once,
+// each with its key and line; an entry with a mistake reports its first.
 Catalogue load_catalogue(const std::string& path) {
-  try {
-    return load_catalogue_checked(path);
-  } catch (const YAML::Exception& e) {  // a type yaml-cpp could not convert: still name the file and line
-    throw std::runtime_error(path + (e.mark.is_null() ? "" : ": line " + std::to_string(e.mark.line + 1)) + ": " +
-                             e.msg);
-  }
-}
-
-Catalogue load_catalogue_checked(const std::string& path) {
+  using io::checked::Map;
+  using io::checked::Value;
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path + ": cannot open the effects catalogue");
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": not valid YAML: " + e.msg);
+    throw io::ConfigError(path + ": cannot open the effects catalogue");
+  } catch (const YAML::ParserException& e) {
+    throw io::ConfigError(path + " (line " + std::to_string(e.mark.line + 1) + "): not valid YAML: " + e.msg);
   }
-  const auto fail = [&](const std::string& key, const std::string& why) { throw std::runtime_error(path + ": " + key + ": " + why); };
-  Catalogue c;
-  c.file = path;
-  if (!root.IsMap()) fail("(top level)", "expected a map");
-  for (const auto& kv : root) {
-    const auto k = text_at(kv.first, path, "(a top-level key)");
-    if (k != "format" && k != "effects" && k != "seed_keys" && k != "note" && k != "outcome_flags")
-      fail(k, "unknown key (expected format, seed_keys, outcome_flags, effects, note)");
-  }
-  if (root["outcome_flags"]) {
-    if (!root["outcome_flags"].IsSequence()) fail("outcome_flags", "expected a sequence of observable names");
-    c.outcome_flags.clear();
-    for (std::size_t i = 0; i < root["outcome_flags"].size(); ++i)
-      c.outcome_flags.push_back(text_at(root["outcome_flags"][i], path, "outcome_flags." + std::to_string(i)));
-  }
-  if (!root["format"] || !root["format"].IsScalar() || root["format"].Scalar() != "sandshot-effects/1")
-    fail("format", "must be 'sandshot-effects/1'");
-  if (root["seed_keys"]) {
-    if (!root["seed_keys"].IsSequence()) fail("seed_keys", "expected a sequence of case keys");
-    for (std::size_t i = 0; i < root["seed_keys"].size(); ++i)
-      c.seed_keys.push_back(text_at(root["seed_keys"][i], path, "seed_keys." + std::to_string(i)));
-  }
-  const YAML::Node effects = root["effects"];
-  if (!effects || !effects.IsMap() || effects.size() == 0) fail("effects", "expected a non-empty map of named effects");
-  for (const auto& kv : effects) {
-    EffectSpec e;
-    e.name = text_at(kv.first, path, "effects (a name)");
-    const std::string key = "effects." + e.name;
-    if (!safe_folder_name(e.name))
-      fail(key,
-           "an effect's name names its run folders: use letters, digits, '_' and '-' only (no '/', no '..'), "
-           "starting with a letter, digit or '_', at most 64 characters");
-    const YAML::Node& m = kv.second;
-    if (!m.IsMap()) fail(key, "expected a map with set and parameter");
-    if (m["choices"]) {  // a discrete entry: named variants instead of a parameter
-      for (const auto& f : m) {
-        const auto k = text_at(f.first, path, key + " (a key)");
-        if (k != "description" && k != "choices" && k != "baseline") fail(key + "." + k, "unknown key (expected description, choices, baseline)");
-      }
-      if (m["description"]) e.description = text_at(m["description"], path, key + ".description");
-      const YAML::Node ch = m["choices"];
-      if (!ch.IsMap() || ch.size() < 2) fail(key + ".choices", "expected a map of at least two named variants, each a sequence of key=value assignments");
-      for (const auto& v : ch) {
-        const auto vname = text_at(v.first, path, key + ".choices (a name)");
-        const std::string vkey = key + ".choices." + vname;
-        // A variant's name names its run folders too.
-        if (!safe_folder_name(vname)) fail(vkey, "a variant's name names its run folders: use letters, digits, '_' and '-' only");
-        if (!v.second.IsSequence() || v.second.size() == 0) fail(vkey, "expected a sequence of key=value assignments");
-        std::vector<std::string> sets;
-        for (std::size_t i = 0; i < v.second.size(); ++i) {
-          sets.push_back(text_at(v.second[i], path, vkey + "." + std::to_string(i)));
-          if (sets.back().find('=') == std::string::npos) fail(vkey, "'" + sets.back() + "' is not key=value");
-        }
-        e.choices.emplace_back(vname, sets);
-      }
-      if (!m["baseline"]) fail(key + ".baseline", "missing: the variant of the base model");
-      e.baseline_choice = text_at(m["baseline"], path, key + ".baseline");
-      if (std::none_of(e.choices.begin(), e.choices.end(), [&](const auto& v) { return v.first == e.baseline_choice; }))
-        fail(key + ".baseline", "'" + e.baseline_choice + "' is not one of the choices");
-      c.effects.push_back(std::move(e));
-      continue;
+  io::checked::File file(path);
+  // A --set assignment, checked by the one override parser.
+  const auto assignment = [](const Value& v) {
+    const std::string s = v.string();
+    try {
+      io::parse_override(s);
+    } catch (const io::ConfigError&) {
+      v.fail("'" + s + "' is not key=value");
     }
-    for (const auto& f : m) {
-      const auto k = text_at(f.first, path, key + " (a key)");
-      if (k != "description" && k != "set" && k != "parameter") fail(key + "." + k, "unknown key (expected description, set, parameter)");
+    return s;
+  };
+  const auto names = [](const Value& v, const std::string& what) {
+    if (!v.is_sequence()) v.fail("expected a sequence of " + what);
+    std::vector<std::string> out;
+    for (const auto& item : v.sequence()) out.push_back(item.string());
+    return out;
+  };
+  // Each kind asks for all of its keys before any check, so that a misspelt key is named rather than only
+  // the required one it leaves missing.
+  const auto discrete = [&](const Map& m, const Value& v, EffectSpec& e) {
+    const auto d = m.get("description"), b = m.get("baseline");
+    const Value ch = *m.get("choices");
+    m.done();
+    if (d) e.description = d->string();
+    if (!ch.node().IsMap() || ch.node().size() < 2)
+      ch.fail("expected a map of at least two named variants, each a sequence of key=value assignments");
+    for (const auto& [vname, sv] : ch.map().entries()) {
+      // A variant's name names its run folders too.
+      if (!safe_folder_name(vname)) sv.fail("a variant's name names its run folders: use letters, digits, '_' and '-' only");
+      if (!sv.is_sequence() || sv.node().size() == 0) sv.fail("expected a sequence of key=value assignments");
+      std::vector<std::string> sets;
+      for (const auto& item : sv.sequence()) sets.push_back(assignment(item));
+      e.choices.emplace_back(vname, sets);
     }
-    if (m["description"]) e.description = text_at(m["description"], path, key + ".description");
-    if (!m["set"] || !m["set"].IsSequence() || m["set"].size() == 0) fail(key + ".set", "expected a sequence of key=value assignments");
+    if (!b) file.fail(io::checked::join(v.path(), "baseline"), v.node().Mark(), "missing required key: the variant of the base model");
+    e.baseline_choice = b->string();
+    if (std::none_of(e.choices.begin(), e.choices.end(), [&](const auto& c) { return c.first == e.baseline_choice; }))
+      b->fail("'" + e.baseline_choice + "' is not one of the choices");
+  };
+  const auto continuous = [&](const Map& m, const Value& v, EffectSpec& e) {
+    const auto d = m.get("description"), sv = m.get("set"), pv = m.get("parameter");
+    m.done();
+    if (d) e.description = d->string();
+    if (!sv || !sv->is_sequence() || sv->node().size() == 0)
+      file.fail(io::checked::join(v.path(), "set"), sv ? sv->node().Mark() : v.node().Mark(), "expected a sequence of key=value assignments");
     bool uses_value = false;
-    for (std::size_t i = 0; i < m["set"].size(); ++i) {
-      e.set.push_back(text_at(m["set"][i], path, key + ".set." + std::to_string(i)));
-      if (e.set.back().find('=') == std::string::npos) fail(key + ".set", "'" + e.set.back() + "' is not key=value");
+    for (const auto& item : sv->sequence()) {
+      e.set.push_back(assignment(item));
       uses_value = uses_value || e.set.back().find("{value}") != std::string::npos;
     }
-    if (!uses_value) fail(key + ".set", "no assignment uses {value} (the parameter)");
-    const YAML::Node p = m["parameter"];
-    if (!p || !p.IsMap()) fail(key + ".parameter", "expected {name, unit, prior: [lo, hi], baseline}");
-    for (const auto& f : p) {
-      const auto k = text_at(f.first, path, key + ".parameter (a key)");
-      if (k != "name" && k != "unit" && k != "prior" && k != "baseline") fail(key + ".parameter." + k, "unknown key (expected name, unit, prior, baseline)");
-    }
-    if (!p["name"] || !p["prior"] || !p["baseline"]) fail(key + ".parameter", "needs name, prior and baseline");
-    e.parameter = text_at(p["name"], path, key + ".parameter.name");
-    if (p["unit"]) e.unit = text_at(p["unit"], path, key + ".parameter.unit");
-    if (!p["prior"].IsSequence() || p["prior"].size() != 2) fail(key + ".parameter.prior", "expected [lo, hi]");
-    e.lo = number_at(p["prior"][0], path, key + ".parameter.prior.0");
-    e.hi = number_at(p["prior"][1], path, key + ".parameter.prior.1");
-    e.off = number_at(p["baseline"], path, key + ".parameter.baseline");
-    if (!(e.hi > e.lo)) fail(key + ".parameter.prior", "hi must exceed lo");
-    if (e.off < e.lo || e.off > e.hi) fail(key + ".parameter.baseline", "must lie within the prior");
-    c.effects.push_back(std::move(e));
-  }
+    if (!uses_value) sv->fail("no assignment uses {value} (the parameter)");
+    if (!pv || !pv->node().IsMap())
+      file.fail(io::checked::join(v.path(), "parameter"), pv ? pv->node().Mark() : v.node().Mark(),
+                "expected {name, unit, prior: [lo, hi], baseline}");
+    const Map p = pv->map();
+    const auto name = p.get("name"), prior = p.get("prior"), baseline = p.get("baseline");
+    if (auto u = p.get("unit")) e.unit = u->string();
+    p.done();
+    if (!name || !prior || !baseline) pv->fail("needs name, prior and baseline");
+    e.parameter = name->string();
+    if (!prior->is_sequence() || prior->node().size() != 2) prior->fail("expected [lo, hi]");
+    const auto range = prior->sequence();
+    e.lo = range[0].number();
+    e.hi = range[1].number();
+    e.off = baseline->number();
+    if (!(e.hi > e.lo)) prior->fail("hi must exceed lo");
+    if (e.off < e.lo || e.off > e.hi) baseline->fail("must lie within the prior");
+  };
+
+  Catalogue c;
+  c.file = path;
+  file.attempt([&] {
+    if (!root.IsMap()) file.fail("", root.Mark(), "expected a map");
+    const Map top = file.root(root).map();
+    const auto format = top.get_nullable("format");
+    if (!format || !format->is_scalar() || format->node().Scalar() != "sandshot-effects/1")
+      file.record("format", format ? format->node().Mark() : root.Mark(), "must be 'sandshot-effects/1'");
+    top.get("note");  // free text
+    file.attempt([&] {
+      if (auto f = top.get("outcome_flags")) c.outcome_flags = names(*f, "observable names");
+    });
+    file.attempt([&] {
+      if (auto k = top.get("seed_keys")) c.seed_keys = names(*k, "case keys");
+    });
+    file.attempt([&] {
+      const auto effects = top.get("effects");
+      if (!effects || !effects->node().IsMap() || effects->node().size() == 0)
+        file.fail("effects", effects ? effects->node().Mark() : root.Mark(), "expected a non-empty map of named effects");
+      for (const auto& entry : effects->map().entries()) {
+        const Value v = entry.second;
+        EffectSpec e;
+        e.name = entry.first;
+        if (!file.attempt([&] {
+              if (!safe_folder_name(e.name))
+                v.fail("an effect's name names its run folders: use letters, digits, '_' and '-' only (no '/', no '..'), "
+                       "starting with a letter, digit or '_', at most 64 characters");
+              if (!v.node().IsMap()) v.fail("expected a map with set and parameter");
+              const Map m = v.map();
+              if (m.get("choices")) discrete(m, v, e);  // a discrete entry: named variants instead of a parameter
+              else continuous(m, v, e);
+            }))
+          continue;
+        c.effects.push_back(std::move(e));
+      }
+    });
+    top.done();
+  });
+  file.finish();
   return c;
 }
 

@@ -1,4 +1,6 @@
 #include <sandshot/diagnose/observations.hpp>
+#include <sandshot/io/checked_yaml.hpp>
+#include <sandshot/io/config.hpp>
 
 #include <yaml-cpp/yaml.h>
 
@@ -86,116 +88,153 @@ const Observation* Observations::find(const std::string& name) const {
 }
 
 namespace {
-Observations load_observations_checked(const std::string& path);
-}  // namespace
 
-Observations load_observations(const std::string& path) {
-  try {
-    return load_observations_checked(path);
-  } catch (const YAML::Exception& e) {  // a type yaml-cpp could not convert: still name the file and line
-    throw std::runtime_error(path + (e.mark.is_null() ? "" : ": line " + std::to_string(e.mark.line + 1)) + ": " +
-                             e.msg);
-  }
+using io::checked::Map;
+using io::checked::Value;
+
+// A number or null (a value not observed: NaN); .nan and .inf are mistakes.
+double nullable_number(const Value& v) {
+  if (v.is_null() || (v.is_scalar() && (v.node().Scalar() == "null" || v.node().Scalar() == "~"))) return kNaN;
+  return v.number();
 }
 
-namespace {
-Observations load_observations_checked(const std::string& path) {
+// A number (or null) for every coordinate, or one for all of them.
+std::vector<double> nullable_numbers(const Value& v) {
+  std::vector<double> out;
+  for (const auto& item : v.sequence()) out.push_back(nullable_number(item));
+  return out;
+}
+
+// `set:` entries are case overrides: checked by the one override parser.
+std::string assignment(const Value& v) {
+  const std::string s = v.string();
+  try {
+    io::parse_override(s);
+  } catch (const io::ConfigError&) {
+    v.fail("'" + s + "' is not key=value");
+  }
+  return s;
+}
+
+Observation observation(const std::string& name, const Value& v) {
+  Observation o;
+  o.name = name;
+  if (!v.node().IsMap()) v.fail("expected a map with value, unit and uncertainty");
+  const Map m = v.map();
+  // Every key is asked for before any check, so that a misspelt key is named rather than only the
+  // required one it leaves missing.
+  const auto value = m.get_nullable("value");
+  const auto uncertainty = m.get_nullable("uncertainty");
+  const auto unit = m.get("unit");
+  const auto x = m.get("x");
+  const auto t = m.get("t");
+  const auto observable = m.get("observable"), region = m.get("region"), case_file = m.get("case");
+  const auto source = m.get("source"), note = m.get("note"), realizations = m.get("realizations");
+  const auto set = m.get("set"), present = m.get("present");
+  m.get("uncertainty_basis");  // free text
+  m.done();
+  if (!value) v.file().fail(io::checked::join(v.path(), "value"), v.node().Mark(), "missing required key");
+  if (!unit) v.file().fail(io::checked::join(v.path(), "unit"), v.node().Mark(), "missing required key");
+  if (!uncertainty)
+    v.file().fail(io::checked::join(v.path(), "uncertainty"), v.node().Mark(), "missing required key (one standard uncertainty, same unit)");
+  if (x && t) v.fail("give x (a profile) or t (a series), not both");
+  o.unit = unit->string();
+  o.observable = observable ? observable->string() : name;
+  o.region = region ? region->string() : name;
+  if (case_file) o.case_file = case_file->string();
+  if (source) o.note = source->string();
+  if (note) o.note = note->string();
+  if (const auto& r = realizations) {
+    const double n = r->number();
+    if (!(n >= 1) || n != std::floor(n) || n > 1e6)
+      r->fail("must be a whole number >= 1 (how many independent shots or runs the value averages)");
+    o.realizations = static_cast<int>(n);
+  }
+  if (const auto& s = set) {
+    if (!s->is_sequence()) s->fail("expected a sequence of key=value case overrides");
+    for (const auto& item : s->sequence()) o.set.push_back(assignment(item));
+  }
+  if (x || t) {
+    o.kind = x ? Kind::profile : Kind::series;
+    o.coordinates = nullable_numbers(x ? *x : *t);
+    o.values = nullable_numbers(*value);
+    if (o.values.size() != o.coordinates.size())
+      value->fail("has " + std::to_string(o.values.size()) + " entries, the coordinates " + std::to_string(o.coordinates.size()));
+    if (uncertainty->is_sequence()) {
+      o.uncertainties = nullable_numbers(*uncertainty);
+      if (o.uncertainties.size() != o.values.size()) uncertainty->fail("length differs from value");
+    } else {
+      o.uncertainties.assign(o.values.size(), nullable_number(*uncertainty));
+    }
+  } else {
+    o.values = {nullable_number(*value)};
+    o.uncertainties = {nullable_number(*uncertainty)};
+  }
+  for (std::size_t i = 0; i < o.values.size(); ++i)
+    if (std::isfinite(o.values[i]) && !(o.uncertainties[i] > 0))
+      uncertainty->fail("must be > 0 (a zero uncertainty makes every gap infinitely significant)");
+  if (const auto& pv = present) {
+    const auto p = pv->is_sequence() ? nullable_numbers(*pv) : std::vector<double>(o.values.size(), nullable_number(*pv));
+    if (p.size() != o.values.size()) pv->fail("length differs from value");
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (!(p[i] >= 0) || p[i] != std::floor(p[i]) || p[i] > o.realizations)
+        pv->fail("each entry must be a whole number from 0 to realizations (" + std::to_string(o.realizations) + ")");
+      if ((p[i] > 0) != std::isfinite(o.values[i]))
+        pv->fail("entry " + std::to_string(i) + " is " + fmt(p[i]) + " but the value is " + fmt(o.values[i]) +
+                 " (a value needs present > 0, a null present 0)");
+      o.present.push_back(static_cast<int>(p[i]));
+    }
+  }
+  return o;
+}
+}  // namespace
+
+// Read through the checked reader (io/checked_yaml.hpp): every mistake of the file is reported at once,
+// each with its key and line; an observable with a mistake reports its first.
+Observations load_observations(const std::string& path) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path + ": cannot open the observations file");
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": not valid YAML: " + e.msg);
+    throw io::ConfigError(path + ": cannot open the observations file");
+  } catch (const YAML::ParserException& e) {
+    throw io::ConfigError(path + " (line " + std::to_string(e.mark.line + 1) + "): not valid YAML: " + e.msg);
   }
   Observations obs;
   obs.file = path;
-  if (!root.IsMap()) fail(path, "(top level)", "expected a map with 'format' and 'observables'");
-  static const std::set<std::string> top_keys = {"format", "source", "case", "observables", "findings", "provenance"};
-  for (const auto& kv : root)
-    if (!top_keys.count(text(kv.first, path, "(a top-level key)")))
-      fail(path, kv.first.Scalar(), "unknown key (expected format, source, case, observables, findings, provenance)");
-  if (!root["format"] || !root["format"].IsScalar() || root["format"].Scalar() != "sandshot-observations/1")
-    fail(path, "format", "must be 'sandshot-observations/1'");
-  if (root["source"]) obs.source = text(root["source"], path, "source");
-  if (root["case"]) obs.case_file = text(root["case"], path, "case");
-  if (root["provenance"] && root["provenance"].IsMap())
-    for (const auto& kv : root["provenance"])
-      obs.provenance[text(kv.first, path, "provenance (a key)")] = YAML::Dump(kv.second);
-  const YAML::Node items = root["observables"];
-  if (!items || !items.IsMap() || items.size() == 0) fail(path, "observables", "expected a non-empty map of named observables");
-  static const std::set<std::string> item_keys = {"value", "unit", "uncertainty", "x", "t", "observable", "region",
-                                                  "realizations", "present", "source", "uncertainty_basis", "case", "note", "set"};
-  for (const auto& kv : items) {
-    Observation o;
-    o.name = text(kv.first, path, "observables (a name)");
-    const std::string key = "observables." + o.name;
-    const YAML::Node& m = kv.second;
-    if (!m.IsMap()) fail(path, key, "expected a map with value, unit and uncertainty");
-    for (const auto& f : m)
-      if (!item_keys.count(text(f.first, path, key + " (a key)")))
-        fail(path, key + "." + f.first.Scalar(), "unknown key");
-    if (!m["value"]) fail(path, key + ".value", "missing");
-    if (!m["unit"]) fail(path, key + ".unit", "missing");
-    if (!m["uncertainty"]) fail(path, key + ".uncertainty", "missing (one standard uncertainty, same unit)");
-    if (m["x"] && m["t"]) fail(path, key, "give x (a profile) or t (a series), not both");
-    o.unit = text(m["unit"], path, key + ".unit");
-    o.observable = m["observable"] ? text(m["observable"], path, key + ".observable") : o.name;
-    o.region = m["region"] ? text(m["region"], path, key + ".region") : o.name;
-    if (m["case"]) o.case_file = text(m["case"], path, key + ".case");
-    if (m["source"]) o.note = text(m["source"], path, key + ".source");
-    if (m["note"]) o.note = text(m["note"], path, key + ".note");
-    if (m["realizations"]) {
-      const double r = number(m["realizations"], path, key + ".realizations");
-      if (!(r >= 1) || r != std::floor(r) || r > 1e6)
-        fail(path, key + ".realizations", "must be a whole number >= 1 (how many independent shots or runs the value averages)");
-      o.realizations = static_cast<int>(r);
-    }
-    if (m["set"]) {
-      if (!m["set"].IsSequence()) fail(path, key + ".set", "expected a sequence of key=value case overrides");
-      for (std::size_t i = 0; i < m["set"].size(); ++i) {
-        o.set.push_back(text(m["set"][i], path, key + ".set." + std::to_string(i)));
-        if (o.set.back().find('=') == std::string::npos) fail(path, key + ".set", "'" + o.set.back() + "' is not key=value");
+  io::checked::File file(path);
+  file.attempt([&] {
+    if (!root.IsMap()) file.fail("", root.Mark(), "expected a map with 'format' and 'observables'");
+    const Map top = file.root(root).map();
+    const auto format = top.get_nullable("format");
+    if (!format || !format->is_scalar() || format->node().Scalar() != "sandshot-observations/1")
+      file.record("format", format ? format->node().Mark() : root.Mark(), "must be 'sandshot-observations/1'");
+    file.attempt([&] {
+      if (auto s = top.get("source")) obs.source = s->string();
+    });
+    file.attempt([&] {
+      if (auto s = top.get("case")) obs.case_file = s->string();
+    });
+    file.attempt([&] {  // how synthetic data were made: kept as text, never read
+      if (auto p = top.get("provenance"); p && p->node().IsMap())
+        for (const auto& [k, v] : p->map().entries()) obs.provenance[k] = YAML::Dump(v.node());
+    });
+    top.get("findings");  // free notes
+    file.attempt([&] {
+      const auto items = top.get("observables");
+      if (!items || !items->node().IsMap() || items->node().size() == 0)
+        file.fail("observables", items ? items->node().Mark() : root.Mark(), "expected a non-empty map of named observables");
+      for (const auto& entry : items->map().entries()) {
+        const std::string name = entry.first;
+        const Value v = entry.second;
+        file.attempt([&] { obs.items.push_back(observation(name, v)); });
       }
-    }
-    if (m["x"] || m["t"]) {
-      o.kind = m["x"] ? Kind::profile : Kind::series;
-      o.coordinates = numbers(m["x"] ? m["x"] : m["t"], path, key + (m["x"] ? ".x" : ".t"));
-      o.values = numbers(m["value"], path, key + ".value");
-      if (o.values.size() != o.coordinates.size())
-        fail(path, key + ".value", "has " + std::to_string(o.values.size()) + " entries, the coordinates " +
-                                       std::to_string(o.coordinates.size()));
-      if (m["uncertainty"].IsSequence()) {
-        o.uncertainties = numbers(m["uncertainty"], path, key + ".uncertainty");
-        if (o.uncertainties.size() != o.values.size()) fail(path, key + ".uncertainty", "length differs from value");
-      } else {
-        o.uncertainties.assign(o.values.size(), number(m["uncertainty"], path, key + ".uncertainty"));
-      }
-    } else {
-      o.values = {number(m["value"], path, key + ".value")};
-      o.uncertainties = {number(m["uncertainty"], path, key + ".uncertainty")};
-    }
-    for (std::size_t i = 0; i < o.values.size(); ++i)
-      if (std::isfinite(o.values[i]) && !(o.uncertainties[i] > 0))
-        fail(path, key + ".uncertainty", "must be > 0 (a zero uncertainty makes every gap infinitely significant)");
-    if (m["present"]) {
-      const auto p = m["present"].IsSequence() ? numbers(m["present"], path, key + ".present")
-                                               : std::vector<double>(o.values.size(), number(m["present"], path, key + ".present"));
-      if (p.size() != o.values.size()) fail(path, key + ".present", "length differs from value");
-      for (std::size_t i = 0; i < p.size(); ++i) {
-        if (!(p[i] >= 0) || p[i] != std::floor(p[i]) || p[i] > o.realizations)
-          fail(path, key + ".present", "each entry must be a whole number from 0 to realizations (" + std::to_string(o.realizations) + ")");
-        if ((p[i] > 0) != std::isfinite(o.values[i]))
-          fail(path, key + ".present", "entry " + std::to_string(i) + " is " + fmt(p[i]) + " but the value is " + fmt(o.values[i]) +
-                                           " (a value needs present > 0, a null present 0)");
-        o.present.push_back(static_cast<int>(p[i]));
-      }
-    }
-    obs.items.push_back(std::move(o));
-  }
+    });
+    top.done();
+  });
+  file.finish();
   return obs;
 }
-}  // namespace
 
 void write_observations(const std::string& path, const Observations& obs, const std::string& header_comment) {
   std::ostringstream s;

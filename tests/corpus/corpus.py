@@ -374,6 +374,13 @@ def data_files(c):
 
 # ---- observation files and catalogues (diagnose) ---------------------------------------------------------
 
+def checked_key(path, key):
+    """The start of a checked reader's message about KEY of the file at PATH ('' for the file itself):
+    "FILE: key 'KEY...' (line N)"; the diagnosis's own checks write "FILE: KEY"."""
+    base = re.escape(os.path.basename(path))
+    return base + (r"( \(line \d+\))?: " if not key else r": (key ')?" + re.escape(key))
+
+
 def diagnose_inputs(c):
     case = c.write("diag/case.yaml", CASE_2D)
     cat_ok = c.write("diag/cat_ok.yaml", dump(CAT_OK))
@@ -384,7 +391,7 @@ def diagnose_inputs(c):
                 "--repeats", "1", "--no-pairs", "--out", os.path.join(c.work, "out", "diag"), *extra]
 
     obs_mutations = [
-        ("not_map", "just text", "(top level)", "expected a map", False),
+        ("not_map", "just text", "", "expected a map", False),
         ("format", {"format": "csv", "observables": OBS_OK["observables"]}, "format", "must be 'sandshot-observations/1'", True),
         ("no_observables", {"format": "sandshot-observations/1"}, "observables", "non-empty map", False),
         ("item_not_map", {"format": "sandshot-observations/1", "observables": {"kinetic_energy": 3}}, "observables.kinetic_energy", "expected a map", False),
@@ -392,7 +399,7 @@ def diagnose_inputs(c):
         ("no_uncertainty", {"kinetic_energy": {"unit": "J", "value": 1}}, "observables.kinetic_energy.uncertainty", "missing", False),
         ("value_word", {"kinetic_energy": {"unit": "J", "value": "abc", "uncertainty": 1}}, "observables.kinetic_energy.value", "expected a number, got 'abc'", True),
         ("value_nan", {"kinetic_energy": {"unit": "J", "value": float("nan"), "uncertainty": 1}}, "observables.kinetic_energy.value", "finite", False),
-        ("unit_list", {"kinetic_energy": {"unit": ["J"], "value": 1, "uncertainty": 1}}, "observables.kinetic_energy.unit", "expected a text value", True),
+        ("unit_list", {"kinetic_energy": {"unit": ["J"], "value": 1, "uncertainty": 1}}, "observables.kinetic_energy.unit", "expected a string", True),
         ("uncertainty_zero", {"kinetic_energy": {"unit": "J", "value": 1, "uncertainty": 0}}, "observables.kinetic_energy.uncertainty", "must be > 0", False),
         ("x_and_t", {"kinetic_energy": {"unit": "J", "value": [1], "uncertainty": 1, "x": [0], "t": [0]}}, "observables.kinetic_energy", "not both", False),
         ("length", {"kinetic_energy": {"unit": "J", "value": [1, 2], "uncertainty": 1, "t": [0]}}, "observables.kinetic_energy.value", "has 2 entries", False),
@@ -401,16 +408,16 @@ def diagnose_inputs(c):
         ("set_no_eq", {"kinetic_energy": {"unit": "J", "value": 1, "uncertainty": 1, "set": ["ab"]}}, "observables.kinetic_energy.set", "is not key=value", False),
         ("realizations", {"kinetic_energy": {"unit": "J", "value": 1, "uncertainty": 1, "realizations": 0.5}}, "observables.kinetic_energy.realizations", "whole number", False),
         ("name_map", {"format": "sandshot-observations/1", "observables": {"kinetic_energy": {"unit": {"a": 1}, "value": 1, "uncertainty": 1}}},
-         "observables.kinetic_energy.unit", "expected a text value", False),
+         "observables.kinetic_energy.unit", "expected a string", False),
         ("never_produced", {"t9_robust": {"unit": "s", "value": 0.1, "uncertainty": 0.01}}, "observables.t9_robust", "never produces 't9_robust'", True),
     ]
     for name, tree, key, reason, ci in obs_mutations:
         if isinstance(tree, dict) and "format" not in tree:
             tree = {"format": "sandshot-observations/1", "observables": tree}
         p = c.write(f"diag/obs_{name}.yaml", tree if isinstance(tree, str) else dump(tree))
-        c.add(f"diag/obs_{name}", "observations", diag(p, cat_ok), [re.escape(os.path.basename(p)) + ": " + re.escape(key), reason], ci)
+        c.add(f"diag/obs_{name}", "observations", diag(p, cat_ok), [checked_key(p, key), reason], ci)
     p = c.write("diag/obs_syntax.yaml", "format: [sandshot\n")
-    c.add("diag/obs_syntax", "observations", diag(p, cat_ok), [r"obs_syntax\.yaml: not valid YAML"], False)
+    c.add("diag/obs_syntax", "observations", diag(p, cat_ok), [r"obs_syntax\.yaml \(line \d+\): not valid YAML"], False)
 
     def effect(**kw):
         e = {"set": ["interactions.0.friction={value}"], "parameter": {"name": "mu", "unit": "1", "prior": [0.2, 0.8], "baseline": 0.5}}
@@ -418,7 +425,7 @@ def diagnose_inputs(c):
         return e
 
     cat_mutations = [
-        ("not_map", "- a\n- b\n", "(top level)", "expected a map", False),
+        ("not_map", "- a\n- b\n", "", "expected a map", False),
         ("format", {"format": "x", "effects": {"f": effect()}}, "format", "must be 'sandshot-effects/1'", False),
         ("unknown_top", {"format": "sandshot-effects/1", "effects": {"f": effect()}, "seeds": 1}, "seeds", "unknown key", False),
         ("empty", {"format": "sandshot-effects/1", "effects": {}}, "effects", "non-empty map", False),
@@ -429,7 +436,7 @@ def diagnose_inputs(c):
         ("not_map_effect", {"format": "sandshot-effects/1", "effects": {"f": 3}}, "effects.f", "expected a map", False),
         ("no_set", {"format": "sandshot-effects/1", "effects": {"f": {"parameter": effect()["parameter"]}}}, "effects.f.set", "expected a sequence", False),
         ("no_value", {"format": "sandshot-effects/1", "effects": {"f": effect(set=["interactions.0.friction=0.3"])}}, "effects.f.set", "no assignment uses", False),
-        ("set_map", {"format": "sandshot-effects/1", "effects": {"f": effect(set=[{"a": 1}])}}, "effects.f.set.0", "expected a text value", True),
+        ("set_map", {"format": "sandshot-effects/1", "effects": {"f": effect(set=[{"a": 1}])}}, "effects.f.set.0", "expected a string", True),
         ("set_no_eq", {"format": "sandshot-effects/1", "effects": {"f": effect(set=["friction"])}}, "effects.f.set", "is not key=value", False),
         ("no_parameter", {"format": "sandshot-effects/1", "effects": {"f": {"set": ["a={value}"]}}}, "effects.f.parameter", "expected", False),
         ("prior_word", {"format": "sandshot-effects/1", "effects": {"f": effect(parameter={"name": "mu", "prior": ["low", 1], "baseline": 0.5})}},
@@ -443,16 +450,16 @@ def diagnose_inputs(c):
         ("baseline_nan", {"format": "sandshot-effects/1", "effects": {"f": effect(parameter={"name": "mu", "prior": [0, 1], "baseline": float("nan")})}},
          "effects.f.parameter.baseline", "finite", False),
         ("name_list", {"format": "sandshot-effects/1", "effects": {"f": effect(parameter={"name": ["mu"], "prior": [0, 1], "baseline": 0.5})}},
-         "effects.f.parameter.name", "expected a text value", False),
+         "effects.f.parameter.name", "expected a string", False),
         ("seed_keys", {"format": "sandshot-effects/1", "seed_keys": "seed", "effects": {"f": effect()}}, "seed_keys", "expected a sequence", False),
         ("param_key", {"format": "sandshot-effects/1", "effects": {"f": effect(parameter={"name": "mu", "prior": [0, 1], "baseline": 0.5, "step": 1})}},
          "effects.f.parameter.step", "unknown key", False),
     ]
     for name, tree, key, reason, ci in cat_mutations:
         p = c.write(f"diag/cat_{name}.yaml", tree if isinstance(tree, str) else dump(tree))
-        c.add(f"diag/cat_{name}", "catalogue", diag(obs_ok, p), [re.escape(os.path.basename(p)) + ": " + re.escape(key), reason], ci)
+        c.add(f"diag/cat_{name}", "catalogue", diag(obs_ok, p), [checked_key(p, key), reason], ci)
     p = c.write("diag/cat_syntax.yaml", "effects: {a: [\n")
-    c.add("diag/cat_syntax", "catalogue", diag(obs_ok, p), [r"cat_syntax\.yaml: not valid YAML"], False)
+    c.add("diag/cat_syntax", "catalogue", diag(obs_ok, p), [r"cat_syntax\.yaml \(line \d+\): not valid YAML"], False)
 
 
 # ---- checkpoints ---------------------------------------------------------------------------------------

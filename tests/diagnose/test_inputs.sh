@@ -48,21 +48,21 @@ diag=(diagnose --case "$case_file" --observed "$work/obs.yaml" "${short[@]}" --e
 
 # An effect's name is a folder name: no '/', no '..'.
 catalogue "$work/escape.yaml" "../../escape" "[0.2, 0.8]" '"interactions.0.friction={value}"'
-expect effect_name_traversal 1 "escape.yaml: effects.../../escape: an effect's name names its run folders" -- \
+expect effect_name_traversal 1 "escape.yaml: key 'effects\.\.\./\.\./escape' \(line [0-9]+\): an effect's name names its run folders" -- \
   "$bin" "${diag[@]}" --catalogue "$work/escape.yaml" --out "$work/sub/d1"
 [ ! -e "$work/escape" ] || { echo "FAIL effect_name_traversal: $work/escape was written"; fails=$((fails + 1)); }
-# Catalogue and observation type errors name the file and the key.
+# Catalogue and observation type errors name the file, the key and the line.
 catalogue "$work/prior.yaml" friction "[low, 0.8]" '"interactions.0.friction={value}"'
-expect catalogue_type 1 "prior.yaml: effects.friction.parameter.prior.0: expected a number, got 'low'" -- \
+expect catalogue_type 1 "prior.yaml: key 'effects.friction.parameter.prior.0' \(line [0-9]+\): expected a number, got 'low'" -- \
   "$bin" "${diag[@]}" --catalogue "$work/prior.yaml" --out "$work/d2"
 catalogue "$work/set.yaml" friction "[0.2, 0.8]" '{a: 1}'
-expect catalogue_set_type 1 "set.yaml: effects.friction.set.0: expected a text value, got a map" -- \
+expect catalogue_set_type 1 "set.yaml: key 'effects.friction.set.0' \(line [0-9]+\): expected a string, got a map" -- \
   "$bin" "${diag[@]}" --catalogue "$work/set.yaml" --out "$work/d3"
 observed "$work/obs_unit.yaml" kinetic_energy "[J]" 0.001
-expect observation_type 1 "obs_unit.yaml: observables.kinetic_energy.unit: expected a text value, got a sequence" -- \
+expect observation_type 1 "obs_unit.yaml: key 'observables.kinetic_energy.unit' \(line [0-9]+\): expected a string, got a sequence" -- \
   "$bin" diagnose --case "$case_file" --observed "$work/obs_unit.yaml" --catalogue "$work/cat.yaml" --out "$work/d4"
 observed "$work/obs_value.yaml" kinetic_energy J abc
-expect observation_value 1 "obs_value.yaml: observables.kinetic_energy.value: expected a number, got 'abc'" -- \
+expect observation_value 1 "obs_value.yaml: key 'observables.kinetic_energy.value' \(line [0-9]+\): expected a number, got 'abc'" -- \
   "$bin" diagnose --case "$case_file" --observed "$work/obs_value.yaml" --catalogue "$work/cat.yaml" --out "$work/d5"
 for a in nan 1.5 0 -0.1 inf; do
   expect "alpha_$a" 1 "--alpha must be a significance level in \(0, 1\)" -- \
