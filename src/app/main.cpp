@@ -16,16 +16,10 @@
 
 namespace {
 
-std::vector<sandshot::io::Override> parse_overrides(const std::vector<std::string>& sets) {
-  std::vector<sandshot::io::Override> out;
-  for (const auto& s : sets) out.push_back(sandshot::io::parse_override(s));
-  return out;
-}
-
 // Every rank reads and validates the same case: an error in it is every rank's error.
 sandshot::io::CaseConfig load_case_everywhere(const std::string& file, const std::vector<std::string>& sets) {
   try {
-    return sandshot::io::load_case(file, parse_overrides(sets));
+    return sandshot::io::load_case(file, sandshot::io::parse_overrides(sets));
   } catch (const sandshot::io::ConfigError& e) {
     throw sandshot::parallel::CollectiveError(e.what());
   }

@@ -37,12 +37,6 @@ namespace sandshot::diagnose {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::vector<io::Override> overrides_of(const std::vector<std::string>& sets) {
-  std::vector<io::Override> out;
-  for (const auto& s : sets) out.push_back(io::parse_override(s));
-  return out;
-}
-
 std::string read_file(const fs::path& p) {
   std::ifstream f(p);
   std::stringstream s;
@@ -317,7 +311,7 @@ std::vector<std::string> seed_sets(const std::vector<std::string>& keys, long ba
 }
 
 std::vector<std::string> default_seed_keys(const std::string& case_file, const std::vector<std::string>& sets) {
-  const auto cfg = io::load_case(case_file, overrides_of(sets));
+  const auto cfg = io::load_case(case_file, io::parse_overrides(sets));
   std::vector<std::string> keys = {"seed"};
   for (std::size_t i = 0; i < cfg.sources.size(); ++i) keys.push_back("sources." + std::to_string(i) + ".seed");
   // Random fills and jittered lattices draw from their own block seeds (the 3-D pile's fill).
@@ -368,7 +362,7 @@ std::vector<RunObservables> run_requests(const std::string& default_case, const 
     const auto t0 = std::chrono::steady_clock::now();
     std::string error;
     try {
-      const auto cfg = io::load_case(case_file, overrides_of(r.sets));
+      const auto cfg = io::load_case(case_file, io::parse_overrides(r.sets));
       engine::RunOptions opt;
       opt.out_dir = r.dir;
       opt.quiet = true;
@@ -429,7 +423,7 @@ void observe(const ObserveOptions& o, MPI_Comm comm) {
     requests.push_back(r);
   }
   const auto runs = run_requests(o.case_file, requests, comm, o.ranks_per_run);
-  const auto cfg = io::load_case(o.case_file, overrides_of(o.sets));
+  const auto cfg = io::load_case(o.case_file, io::parse_overrides(o.sets));
   const YAML::Node case_root = YAML::Load(cfg.text);
   // Runs whose outcome flag fired (a hung-up pile, an arch) are a discrete outcome of their own: the
   // flag is written as the fraction of runs, every other observable averages the unflagged runs only
@@ -564,7 +558,7 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     if (!e->discrete()) continue;
     const auto& base_sets = std::find_if(e->choices.begin(), e->choices.end(), [&](const auto& v) { return v.first == e->baseline_choice; })->second;
     for (const auto& c : o.case_files) {
-      const YAML::Node plain = YAML::Load(io::load_case(c, overrides_of(o.sets)).text);
+      const YAML::Node plain = YAML::Load(io::load_case(c, io::parse_overrides(o.sets)).text);
       for (const auto& a : base_sets) {
         const auto ov = io::parse_override(a);
         std::vector<std::string> path;

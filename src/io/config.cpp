@@ -1343,4 +1343,10 @@ Override parse_override(const std::string& assignment) {
   return Override{assignment.substr(0, eq), assignment.substr(eq + 1)};
 }
 
+std::vector<Override> parse_overrides(const std::vector<std::string>& assignments) {
+  std::vector<Override> out;
+  for (const auto& a : assignments) out.push_back(parse_override(a));
+  return out;
+}
+
 }  // namespace sandshot::io

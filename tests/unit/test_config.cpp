@@ -490,6 +490,12 @@ TEST(ConfigOverrides, ParseOverride) {
   EXPECT_EQ(eq.value, "c=d");
   EXPECT_THROW(parse_override("time.end"), ConfigError);
   EXPECT_THROW(parse_override("=1"), ConfigError);
+  // A command line's --set list, in order, each parsed the same way.
+  const std::vector<Override> list = parse_overrides({"time.end=0.5", "a.b=c=d"});
+  ASSERT_EQ(list.size(), 2u);
+  EXPECT_EQ(list[0].path, "time.end");
+  EXPECT_EQ(list[1].value, "c=d");
+  EXPECT_THROW(parse_overrides({"time.end=0.5", "seed"}), ConfigError);
 }
 
 TEST(ConfigOverrides, ScalarVectorAndSequenceIndex) {

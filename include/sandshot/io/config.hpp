@@ -343,5 +343,7 @@ CaseConfig load_case(const std::string& path, const std::vector<Override>& overr
 // The same from YAML text (tests); `name` stands in for the file name in messages.
 CaseConfig parse_case(const std::string& yaml_text, const std::string& name, const std::vector<Override>& overrides = {});
 Override parse_override(const std::string& assignment);  // "a.b=c"; throws ConfigError
+// Every --set of a command line (the one place overrides are parsed); throws ConfigError.
+std::vector<Override> parse_overrides(const std::vector<std::string>& assignments);
 
 }  // namespace sandshot::io
