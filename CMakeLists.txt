@@ -43,6 +43,10 @@ add_library(sandshot_lib
   src/parallel/errors.cpp
   src/io/checked_yaml.cpp
   src/io/config.cpp
+  src/io/config_cases.cpp
+  src/io/config_effects.cpp
+  src/io/config_geometry.cpp
+  src/io/config_particles.cpp
   src/io/lammps_data.cpp
   src/io/thermo.cpp
   src/io/particle_io.cpp

@@ -1,6 +1,6 @@
 #pragma once
-// The case file: a typed, validated description of one simulation. Parsed from YAML in one place
-// (src/io/config.cpp); every key is documented with unit and default in cases/README.md. Unknown or
+// The case file: a typed, validated description of one simulation. Parsed from YAML by the case reader
+// (src/io/config.cpp, each module's keys in src/io/config_<module>.cpp); every key is documented with unit and default in cases/README.md. Unknown or
 // misspelt keys, wrong types and out-of-range values are errors naming file, key (and line) and reason;
 // every mistake of a file is reported at once (io/checked_yaml.hpp).
 #include <sandshot/contact/hertz_mindlin.hpp>
