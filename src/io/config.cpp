@@ -58,8 +58,26 @@ CaseConfig CaseParser::parse(const YAML::Node& root_node) {
     return cfg;
   }
   const Map root = src_.root(root_node).map();
-  const auto section = [&](auto&& read) { return src_.attempt(read); };
+  const bool base_ok = base_sections(root, cfg);
+  tuning_sections(root, cfg);
+  std::optional<Value> inter;
+  if (base_ok) {
+    dependent_sections(root, cfg, inter);
+  } else {
+    for (const char* key : {"walls", "particles", "interactions", "sources", "probes", "stop"}) root.get(key);
+  }
+  root.done();
+  if (!src_.failed()) {
+    src_.attempt([&] { check_pairs(cfg, inter, root); });
+    src_.attempt([&] { check_list_particles(cfg); });
+  }
+  return cfg;
+}
 
+// The sections every other is checked against (dimension, domain, materials; true when they parsed) and
+// the other top-level values.
+bool CaseParser::base_sections(const Map& root, CaseConfig& cfg) {
+  const auto section = [&](auto&& read) { return src_.attempt(read); };
   bool base_ok = section([&] {
     if (auto v = root.get("dimension")) {
       const long long d = v->integer();
@@ -95,6 +113,12 @@ CaseConfig CaseParser::parse(const YAML::Node& root_node) {
   section([&] {
     if (auto v = root.get("contact")) cfg.model = model(*v);
   });
+  return base_ok;
+}
+
+// The sections that depend on no other: neighbor and balance key by key, output, effects.
+void CaseParser::tuning_sections(const Map& root, CaseConfig& cfg) {
+  const auto section = [&](auto&& read) { return src_.attempt(read); };
   section([&] {
     if (auto v = root.get("neighbor")) {
       const Map m = v->map();
@@ -131,7 +155,11 @@ CaseConfig CaseParser::parse(const YAML::Node& root_node) {
   section([&] {
     if (auto v = root.get("effects")) cfg.effects = effects(*v);
   });
-  // Each entry of a list on its own.
+}
+
+// The sections checked against the base ones, each entry of a list on its own.
+void CaseParser::dependent_sections(const Map& root, CaseConfig& cfg, std::optional<Value>& inter) {
+  const auto section = [&](auto&& read) { return src_.attempt(read); };
   const auto each = [&](const char* key, auto&& read) {
     section([&] {
       if (auto v = root.get(key)) {
@@ -140,29 +168,18 @@ CaseConfig CaseParser::parse(const YAML::Node& root_node) {
       }
     });
   };
-  std::optional<Value> inter;
-  if (base_ok) {
-    each("walls", [&](const Value& item, std::size_t) { cfg.walls.push_back(wall(item, cfg)); });
-    each("particles", [&](const Value& item, std::size_t) { cfg.particles.push_back(particle_block(item, cfg)); });
-    section([&] { inter = root.get("interactions"); });
-    each("interactions", [&](const Value& item, std::size_t) { cfg.interactions.push_back(interaction(item, cfg)); });
-    each("sources", [&](const Value& item, std::size_t i) { cfg.sources.push_back(source(item, i, cfg)); });
-    const std::size_t errors_before = src_.error_count();
-    const bool probes_ok = section([&] {
-      if (auto v = root.get("probes")) cfg.probes = probes(*v, cfg);
-    }) && src_.error_count() == errors_before;
-    section([&] {
-      if (auto v = root.get("stop")) cfg.stop = stop(*v, cfg, probes_ok);
-    });
-  } else {
-    for (const char* key : {"walls", "particles", "interactions", "sources", "probes", "stop"}) root.get(key);
-  }
-  root.done();
-  if (!src_.failed()) {
-    section([&] { check_pairs(cfg, inter, root); });
-    section([&] { check_list_particles(cfg); });
-  }
-  return cfg;
+  each("walls", [&](const Value& item, std::size_t) { cfg.walls.push_back(wall(item, cfg)); });
+  each("particles", [&](const Value& item, std::size_t) { cfg.particles.push_back(particle_block(item, cfg)); });
+  section([&] { inter = root.get("interactions"); });
+  each("interactions", [&](const Value& item, std::size_t) { cfg.interactions.push_back(interaction(item, cfg)); });
+  each("sources", [&](const Value& item, std::size_t i) { cfg.sources.push_back(source(item, i, cfg)); });
+  const std::size_t errors_before = src_.error_count();
+  const bool probes_ok = section([&] {
+    if (auto v = root.get("probes")) cfg.probes = probes(*v, cfg);
+  }) && src_.error_count() == errors_before;
+  section([&] {
+    if (auto v = root.get("stop")) cfg.stop = stop(*v, cfg, probes_ok);
+  });
 }
 
 DomainConfig CaseParser::domain(const Value& v) {

@@ -50,6 +50,9 @@ class CaseParser {
   std::vector<Value> wall_values_;
 
   // config.cpp
+  bool base_sections(const Map& root, CaseConfig& cfg);
+  void tuning_sections(const Map& root, CaseConfig& cfg);
+  void dependent_sections(const Map& root, CaseConfig& cfg, std::optional<Value>& inter);
   DomainConfig domain(const Value& v);
   TimeConfig time(const Value& v);
   std::vector<MaterialConfig> materials(const Value& v);
