@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <string>
 
 namespace sandshot::diagnose {
@@ -85,6 +86,28 @@ effects:
             file + ": key 'effects.cohesion.set.0' (line 8): 'interactions.0.cohesion_energy' is not key=value\n" +
             file + ": key 'effects.drag.parameter.step' (line 12): unknown key");
   fs::remove(file);
+}
+
+// Every shipped observations file and catalogue (cases/, tests/diagnose/) reads: the reader accepts every
+// key they use.
+TEST(InputFiles, ShippedFilesRead) {
+  int observations = 0, catalogues = 0;
+  for (const char* folder : {"cases", "tests/diagnose"}) {
+    for (const auto& entry : fs::recursive_directory_iterator(fs::path(SANDSHOT_SOURCE_DIR) / folder)) {
+      if (entry.path().extension() != ".yaml") continue;
+      std::ifstream f(entry.path());
+      const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+      if (text.find("format: sandshot-observations/1") != std::string::npos) {
+        EXPECT_FALSE(load_observations(entry.path().string()).items.empty()) << entry.path();
+        ++observations;
+      } else if (text.find("format: sandshot-effects/1") != std::string::npos) {
+        EXPECT_FALSE(load_catalogue(entry.path().string()).effects.empty()) << entry.path();
+        ++catalogues;
+      }
+    }
+  }
+  EXPECT_GE(observations, 2);
+  EXPECT_GE(catalogues, 5);
 }
 
 }  // namespace
