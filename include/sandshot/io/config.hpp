@@ -1,11 +1,13 @@
 #pragma once
-// The case file: a typed, validated description of one simulation. Parsed from YAML in one place
-// (src/io/config.cpp); every key is documented with unit and default in cases/README.md. Unknown or
-// misspelt keys, wrong types and out-of-range values are errors naming file, key (and line) and reason.
+// The case file: a typed, validated description of one simulation. Parsed from YAML by the case reader
+// (src/io/config.cpp, each module's keys in src/io/config_<module>.cpp); every key is documented with unit and default in cases/README.md. Unknown or
+// misspelt keys, wrong types and out-of-range values are errors naming file, key (and line) and reason;
+// every mistake of a file is reported at once (io/checked_yaml.hpp).
 #include <sandshot/contact/hertz_mindlin.hpp>
 #include <sandshot/core/particles.hpp>
 #include <sandshot/core/vec.hpp>
 #include <sandshot/geometry/walls.hpp>
+#include <sandshot/io/config_error.hpp>
 
 #include <array>
 #include <limits>
@@ -16,12 +18,6 @@
 #include <vector>
 
 namespace sandshot::io {
-
-// Error in a case file: what() reads "FILE: key 'a.b.c' (line N): reason".
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct DomainConfig {
   Vec3 lo = Vec3::Zero();                 // m
@@ -347,5 +343,7 @@ CaseConfig load_case(const std::string& path, const std::vector<Override>& overr
 // The same from YAML text (tests); `name` stands in for the file name in messages.
 CaseConfig parse_case(const std::string& yaml_text, const std::string& name, const std::vector<Override>& overrides = {});
 Override parse_override(const std::string& assignment);  // "a.b=c"; throws ConfigError
+// Every --set of a command line (the one place overrides are parsed); throws ConfigError.
+std::vector<Override> parse_overrides(const std::vector<std::string>& assignments);
 
 }  // namespace sandshot::io
