@@ -2,7 +2,7 @@ find_package(benchmark REQUIRED)
 
 # Contact-kernel micro-benchmark: ns per sandshot::contact::evaluate call on 4096 pre-generated contacts.
 add_executable(bench_contact bench_contact.cpp)
-target_link_libraries(bench_contact PRIVATE sandshot_lib benchmark::benchmark)
+target_link_libraries(bench_contact PRIVATE sandshot_contact benchmark::benchmark)
 sandshot_set_warnings(bench_contact)
 
 # STREAM-like triad on one core (memory bandwidth for the roofline in bench/README.md).
@@ -12,7 +12,7 @@ sandshot_set_warnings(bench_stream)
 
 # Per-rank message counts and bytes per verb, and an MPI ping-pong (the alpha-beta model of bench/README.md).
 add_executable(bench_comm bench_comm.cpp)
-target_link_libraries(bench_comm PRIVATE sandshot_lib)
+target_link_libraries(bench_comm PRIVATE sandshot_engine)
 sandshot_set_warnings(bench_comm)
 
 # Each benchmark also runs as a tiny smoke test (label bench); ignored when the tests are not built.

@@ -1,6 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Each test executable links the modules it includes (src/CMakeLists.txt; their lower floors come along).
+
 # Tier 1: unit tests (laws, geometry, config; no MPI ranks beyond 1).
 add_executable(sandshot_unit_tests
   unit/test_restitution_map.cpp
@@ -16,7 +18,7 @@ add_executable(sandshot_unit_tests
   unit/test_filling_probes.cpp
   unit/test_effects.cpp
 )
-target_link_libraries(sandshot_unit_tests PRIVATE sandshot_lib GTest::gtest GTest::gtest_main)
+target_link_libraries(sandshot_unit_tests PRIVATE sandshot_diagnose sandshot_cases sandshot_effects sandshot_engine GTest::gtest GTest::gtest_main)
 sandshot_set_warnings(sandshot_unit_tests)
 target_compile_definitions(sandshot_unit_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(sandshot_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
@@ -28,7 +30,7 @@ add_executable(sandshot_source_tests
   unit/test_sources.cpp
   unit/test_sieve.cpp
 )
-target_link_libraries(sandshot_source_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_source_tests PRIVATE sandshot_cases sandshot_engine GTest::gtest)
 target_include_directories(sandshot_source_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_source_tests)
 target_compile_definitions(sandshot_source_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -65,7 +67,7 @@ add_executable(sandshot_physics_tests
   physics/test_darcy.cpp
   physics/test_contact_network.cpp
 )
-target_link_libraries(sandshot_physics_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_physics_tests PRIVATE sandshot_diagnose sandshot_cases sandshot_effects sandshot_engine GTest::gtest)
 target_include_directories(sandshot_physics_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_physics_tests)
 target_compile_definitions(sandshot_physics_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -95,7 +97,7 @@ add_executable(sandshot_mpi_tests
   mpi/test_mpi_filling.cpp
   mpi/test_mpi_contact_network.cpp
 )
-target_link_libraries(sandshot_mpi_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_mpi_tests PRIVATE sandshot_cases sandshot_engine sandshot_parallel GTest::gtest)
 target_include_directories(sandshot_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support ${CMAKE_CURRENT_SOURCE_DIR}/mpi)
 sandshot_set_warnings(sandshot_mpi_tests)
 foreach(np 1 2 3 4)
@@ -116,7 +118,9 @@ add_executable(sandshot_checkpoint_tests
   support/mpi_gtest_main.cpp
   checkpoint/test_checkpoint.cpp
 )
-target_link_libraries(sandshot_checkpoint_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_checkpoint_tests PRIVATE sandshot_engine sandshot_io ${HDF5_C_LIBRARIES} GTest::gtest)
+# The tests open the files with HDF5 themselves.
+target_include_directories(sandshot_checkpoint_tests SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_include_directories(sandshot_checkpoint_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_checkpoint_tests)
 target_compile_definitions(sandshot_checkpoint_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -185,7 +189,7 @@ add_executable(sandshot_cases_tests
   cases/test_filling.cpp
   cases/test_progress.cpp
 )
-target_link_libraries(sandshot_cases_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_cases_tests PRIVATE sandshot_driver sandshot_cases sandshot_engine sandshot_io GTest::gtest)
 target_include_directories(sandshot_cases_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_cases_tests)
 target_compile_definitions(sandshot_cases_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
