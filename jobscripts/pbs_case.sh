@@ -49,58 +49,29 @@ A job exits at once (status 0) when DIR/final.h5 or DIR/observables.json exists:
 EOF
 }
 
-die() { echo "pbs_case: $*" >&2; exit 2; }
-show() { printf '%q ' "$@" | sed 's/ $//'; echo; }
-
+# lib.sh (the shared option parsing) lies beside this script. A batch system that runs a copy of the
+# script from its spool folder (Torque) leaves the job to find lib.sh through SANDSHOT_JOBSCRIPTS,
+# which --submit exports (qsub -V).
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-root=$(cd "$here/.." && pwd)
-case_file="" out="" ranks="" nodes="" rpn="" walltime="" margin=300 restart=none flavour=pro tag=""
-ckpt_minutes="" dependency="" queue="" account="" bin="" submit=0 dry=0
-sets=() submit_args=() mpi_args=()
+if [[ ! -f "$here/lib.sh" ]]; then
+  here=${SANDSHOT_JOBSCRIPTS:-}
+  [[ -f "$here/lib.sh" ]] || { echo "pbs_case: no lib.sh beside the script; set SANDSHOT_JOBSCRIPTS to the jobscripts/ folder" >&2; exit 2; }
+fi
+prog=pbs_case
+# shellcheck source=jobscripts/lib.sh
+source "$here/lib.sh"
+flavour=pro tag="" queue=""
 while (($#)); do
   case $1 in
-    --case) case_file=${2:?--case needs a value}; shift 2 ;;
-    --out) out=${2:?--out needs a value}; shift 2 ;;
-    --ranks) ranks=${2:?}; shift 2 ;;
-    --nodes) nodes=${2:?}; shift 2 ;;
-    --ranks-per-node) rpn=${2:?}; shift 2 ;;
-    --time) walltime=${2:?}; shift 2 ;;
-    --margin) margin=${2:?}; shift 2 ;;
     --flavour) flavour=${2:?}; shift 2 ;;
     --tag) tag=${2:?}; shift 2 ;;
-    --restart) restart=${2:?}; shift 2 ;;
-    --set) sets+=("${2:?--set needs key=value}"); shift 2 ;;
-    --checkpoint-minutes) ckpt_minutes=${2:?}; shift 2 ;;
-    --dependency) dependency=${2:?}; shift 2 ;;
     --queue) queue=${2:?}; shift 2 ;;
-    --account) account=${2:?}; shift 2 ;;
-    --submit-arg) submit_args+=("${2:?}"); shift 2 ;;
-    --mpi-arg) mpi_args+=("${2:?}"); shift 2 ;;
-    --bin) bin=${2:?}; shift 2 ;;
-    --submit) submit=1; shift ;;
-    --dry-run) dry=1; shift ;;
     -h|--help) usage; exit 0 ;;
-    *) die "unknown argument '$1' (see --help)" ;;
+    *) case_option "$@"; ((nshift)) || die "unknown argument '$1' (see --help)"; shift "$nshift" ;;
   esac
 done
-[[ -n "$case_file" ]] || die "--case is required (see --help)"
+case_resolve
 [[ "$flavour" == pro || "$flavour" == torque ]] || die "--flavour must be pro or torque"
-[[ "$restart" == none || "$restart" == latest ]] || die "--restart must be none or latest"
-for v in ranks nodes rpn margin; do
-  [[ -z "${!v}" || "${!v}" =~ ^[1-9][0-9]*$ ]] || die "--${v/rpn/ranks-per-node} must be a positive integer"
-done
-if [[ -z "$out" ]]; then
-  name=$(basename "$case_file"); out=${SANDSHOT_OUT:-out}/${name%.*}
-fi
-abspath() { if [[ "$1" == /* ]]; then echo "$1"; else echo "$PWD/$1"; fi; }
-case_file=$(abspath "$case_file")
-out=$(abspath "$out")
-if [[ -z "$bin" ]]; then bin=${SANDSHOT_BIN:-${SANDSHOT_EXE:-$root/build/release/sandshot}}; fi
-bin=$(abspath "$bin")
-if [[ -z "$ranks" && -n "$nodes" && -n "$rpn" ]]; then ranks=$((nodes * rpn)); fi
-if [[ -n "$ranks" && -n "$nodes" && -n "$rpn" ]] && ((ranks > nodes * rpn)); then
-  die "--ranks $ranks is more than --nodes $nodes x --ranks-per-node $rpn"
-fi
 
 # walltime [[HH:]MM:]SS -> seconds
 wall_s=""
@@ -124,21 +95,16 @@ if ((submit)); then
   [[ -n "$queue" ]] && cmd+=(-q "$queue")
   [[ -n "$account" ]] && cmd+=(-A "$account")
   cmd+=("${submit_args[@]}")
-  job=(--case "$case_file" --out "$out" --bin "$bin" --restart "$restart" --margin "$margin")
-  [[ -n "$ranks" ]] && job+=(--ranks "$ranks")
-  [[ -n "$rpn" ]] && job+=(--ranks-per-node "$rpn")
-  [[ -n "$walltime" ]] && job+=(--time "$walltime")
-  [[ -n "$ckpt_minutes" ]] && job+=(--checkpoint-minutes "$ckpt_minutes")
-  for a in "${mpi_args[@]}"; do job+=(--mpi-arg "$a"); done
-  for s in "${sets[@]}"; do job+=(--set "$s"); done
+  if [[ -n "$walltime" ]]; then case_job_args --margin "$margin" --time "$walltime"; else case_job_args --margin "$margin"; fi
   if [[ "$flavour" == pro ]]; then
-    cmd+=(-- /bin/bash "$here/pbs_case.sh" "${job[@]}")
+    cmd+=(-- /bin/bash "$here/pbs_case.sh" "${job_args[@]}")
   else
-    cmd+=(-F "$(printf '%q ' "${job[@]}" | sed 's/ $//')" "$here/pbs_case.sh")
+    cmd+=(-F "$(printf '%q ' "${job_args[@]}" | sed 's/ $//')" "$here/pbs_case.sh")
   fi
   if ((dry)); then show "${cmd[@]}"; exit 0; fi
   command -v qsub >/dev/null || die "qsub not found (no PBS here?); try --dry-run"
   mkdir -p "$out"
+  export SANDSHOT_JOBSCRIPTS=$here
   "${cmd[@]}"
   exit 0
 fi
@@ -147,51 +113,14 @@ fi
 if [[ -z "$ranks" ]]; then
   if [[ -n "${PBS_NODEFILE:-}" && -r "${PBS_NODEFILE:-}" ]]; then ranks=$(wc -l <"$PBS_NODEFILE"); else ranks=1; fi
 fi
-if [[ -e "$out/final.h5" || -e "$out/observables.json" ]]; then
-  echo "pbs_case: $out is complete (final.h5 or observables.json exists): nothing to do" >&2
-  exit 0
-fi
-restart_args=()
-if [[ "$restart" == latest ]]; then
-  if compgen -G "$out/checkpoints/ckpt-*.h5" >/dev/null; then
-    restart_args=(--restart latest)
-  elif ((dry)); then
-    echo "pbs_case: note: no checkpoint in $out/checkpoints yet; a real job would start fresh" >&2
-    restart_args=(--restart latest)
-  else
-    echo "pbs_case: warning: no checkpoint in $out/checkpoints: starting fresh" >&2
-  fi
-fi
-run_sets=("${sets[@]}")
-[[ -n "$ckpt_minutes" ]] && run_sets+=("output.checkpoint_wall_minutes=$ckpt_minutes")
-set_args=()
-for s in "${run_sets[@]}"; do set_args+=(--set "$s"); done
+case_job_prepare
 cmd=(mpirun -np "$ranks")
 [[ -n "${PBS_NODEFILE:-}" ]] && cmd+=(--hostfile "$PBS_NODEFILE")
 [[ -n "$rpn" ]] && cmd+=(--map-by "ppr:$rpn:node")
 cmd+=("${mpi_args[@]}" "$bin" run "$case_file" --out "$out" "${set_args[@]}" "${restart_args[@]}")
 if ((dry)); then show "${cmd[@]}"; exit 0; fi
 
-[[ -x "$bin" ]] || die "no sandshot executable at $bin (set SANDSHOT_BIN or --bin)"
-mkdir -p "$out"
-{
-  echo "=== sandshot job ${PBS_JOBID:-local} on $(hostname) at $(date -u +%Y-%m-%dT%H:%M:%SZ)"
-  echo "case: $case_file"
-  echo "overrides: ${run_sets[*]:-(none)}"
-  echo "restart: ${restart_args[*]:-(fresh start)}"
-  echo "version: $("$bin" --version 2>&1)"
-  echo "command: $(show "${cmd[@]}")"
-} | tee -a "$out/jobs.log"
-
-"${cmd[@]}" &
-pid=$!
-# shellcheck disable=SC2317  # invoked by the traps
-forward() {
-  echo "pbs_case: got SIG$1: forwarding SIGUSR1 to mpirun (pid $pid) for a checkpoint" | tee -a "$out/jobs.log"
-  kill -USR1 "$pid" 2>/dev/null || true
-}
-trap 'forward USR1' USR1
-trap 'forward TERM' TERM
+case_job_start "${PBS_JOBID:-local}" mpirun "${cmd[@]}"
 timer=""
 if [[ -n "$wall_s" ]]; then
   delay=$((wall_s > margin ? wall_s - margin : wall_s / 2))
@@ -204,11 +133,7 @@ if [[ -n "$wall_s" ]]; then
   ) &
   timer=$!
 fi
-rc=0
-while kill -0 "$pid" 2>/dev/null; do
-  if wait "$pid"; then rc=0; else rc=$?; fi
-done
-trap - USR1 TERM
+case_job_wait
 [[ -z "$timer" ]] || kill "$timer" 2>/dev/null || true
-echo "=== sandshot job ${PBS_JOBID:-local}: exit status $rc at $(date -u +%Y-%m-%dT%H:%M:%SZ)" | tee -a "$out/jobs.log"
+case_job_end
 exit "$rc"

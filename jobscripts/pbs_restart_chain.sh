@@ -22,27 +22,11 @@ Usage: pbs_restart_chain.sh --jobs N --case CASE.yaml --out DIR [--resume] [--af
 Prints one line per job: "job K: ID". Cancel the rest with qdel once the case is complete, if you like.
 EOF_USAGE
 }
-die() { echo "pbs_restart_chain: $*" >&2; exit 2; }
-
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-jobs=2 resume=0 after="" dry=0 have_case=0
-pass=()
-while (($#)); do
-  case $1 in
-    --jobs) jobs=${2:?--jobs needs a value}; shift 2 ;;
-    --resume) resume=1; shift ;;
-    --after) after=${2:?--after needs a job id}; shift 2 ;;
-    --dry-run) dry=1; shift ;;
-    -h|--help) usage; exit 0 ;;
-    --restart|--dependency|--submit) die "$1 is set by the chain itself" ;;
-    --case) have_case=1; pass+=("$1" "${2:?--case needs a value}"); shift 2 ;;
-    --mpi-arg|--submit-arg) pass+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
-    --*) if [[ $# -ge 2 && "$2" != --* ]]; then pass+=("$1" "$2"); shift 2; else pass+=("$1"); shift; fi ;;
-    *) die "unexpected argument '$1' (see --help)" ;;
-  esac
-done
-[[ "$jobs" =~ ^[1-9][0-9]*$ ]] || die "--jobs must be a positive integer"
-((have_case)) || die "--case is required (see --help)"
+prog=pbs_restart_chain
+# shellcheck source=jobscripts/lib.sh
+source "$here/lib.sh"
+chain_parse "$@"
 
 prev=$after
 stamp=$(date +%Y%m%d-%H%M%S)

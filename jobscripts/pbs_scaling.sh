@@ -31,45 +31,28 @@ Usage: pbs_scaling.sh [--submit] strong|weak|both --ranks "1 2 4 ..." [options]
 The sandshot executable is taken from SANDSHOT_BIN / SANDSHOT_EXE by the driver (exported to the job).
 EOF_USAGE
 }
-die() { echo "pbs_scaling: $*" >&2; exit 2; }
-show() { printf '%q ' "$@" | sed 's/ $//'; echo; }
-
+# lib.sh (the shared option parsing) lies beside this script. A batch system that runs a copy of the
+# script from its spool folder (Torque) leaves the job to find lib.sh through SANDSHOT_JOBSCRIPTS,
+# which --submit exports (qsub -V).
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-src=$(cd "$here/.." && pwd)
-mode="" ranks="" case_name="" out="" nodes="" rpn="" walltime="" queue="" flavour=pro account="" submit=0 dry=0
-submit_args=() bench_args=()
+if [[ ! -f "$here/lib.sh" ]]; then
+  here=${SANDSHOT_JOBSCRIPTS:-}
+  [[ -f "$here/lib.sh" ]] || { echo "pbs_scaling: no lib.sh beside the script; set SANDSHOT_JOBSCRIPTS to the jobscripts/ folder" >&2; exit 2; }
+fi
+prog=pbs_scaling
+# shellcheck source=jobscripts/lib.sh
+source "$here/lib.sh"
+queue="" flavour=pro
 while (($#)); do
   case $1 in
-    strong|weak|both) mode=$1; shift ;;
-    --ranks) ranks=${2:?--ranks needs a list}; shift 2 ;;
-    --case) case_name=${2:?}; shift 2 ;;
-    --out) out=${2:?}; shift 2 ;;
-    --nodes) nodes=${2:?}; shift 2 ;;
-    --ranks-per-node) rpn=${2:?}; shift 2 ;;
-    --time) walltime=${2:?}; shift 2 ;;
     --queue) queue=${2:?}; shift 2 ;;
     --flavour) flavour=${2:?}; shift 2 ;;
-    --account) account=${2:?}; shift 2 ;;
-    --submit-arg) submit_args+=("${2:?}"); shift 2 ;;
-    --bench-arg) bench_args+=("${2:?}"); shift 2 ;;
-    --src) src=${2:?}; shift 2 ;;
-    --submit) submit=1; shift ;;
-    --dry-run) dry=1; shift ;;
     -h|--help) usage; exit 0 ;;
-    *) die "unknown argument '$1' (see --help)" ;;
+    *) scaling_option "$@"; ((nshift)) || die "unknown argument '$1' (see --help)"; shift "$nshift" ;;
   esac
 done
+scaling_resolve
 [[ "$flavour" == pro || "$flavour" == torque ]] || die "--flavour must be pro or torque"
-[[ -n "$mode" ]] || die "give strong, weak or both (see --help)"
-[[ -n "$ranks" ]] || die "--ranks is required (see --help)"
-max=0
-for r in $ranks; do
-  [[ "$r" =~ ^[1-9][0-9]*$ ]] || die "--ranks: '$r' is not a positive integer"
-  ((r > max)) && max=$r
-done
-[[ "$case_name" == "" || "$case_name" == bed || "$case_name" == pour ]] || die "--case must be bed or pour"
-out=${out:-${SANDSHOT_OUT:-out}/scaling}
-[[ "$out" == /* ]] || out=$PWD/$out
 
 if ((submit)); then
   n=${nodes:-1}
@@ -80,33 +63,18 @@ if ((submit)); then
   [[ -n "$queue" ]] && cmd+=(-q "$queue")
   [[ -n "$account" ]] && cmd+=(-A "$account")
   cmd+=("${submit_args[@]}")
-  job=("$mode" --ranks "$ranks" --out "$out" --src "$src")
-  [[ -n "$case_name" ]] && job+=(--case "$case_name")
-  for a in "${bench_args[@]}"; do job+=(--bench-arg "$a"); done
+  scaling_job_args
   if [[ "$flavour" == pro ]]; then
-    cmd+=(-- /bin/bash "$here/pbs_scaling.sh" "${job[@]}")
+    cmd+=(-- /bin/bash "$here/pbs_scaling.sh" "${job_args[@]}")
   else
-    cmd+=(-F "$(printf '%q ' "${job[@]}" | sed 's/ $//')" "$here/pbs_scaling.sh")
+    cmd+=(-F "$(printf '%q ' "${job_args[@]}" | sed 's/ $//')" "$here/pbs_scaling.sh")
   fi
   if ((dry)); then show "${cmd[@]}"; exit 0; fi
   command -v qsub >/dev/null || die "qsub not found (no PBS here?); try --dry-run"
   mkdir -p "$out"
+  export SANDSHOT_JOBSCRIPTS=$here
   "${cmd[@]}"
   exit 0
 fi
 
-modes=("$mode")
-[[ "$mode" == both ]] && modes=(strong weak)
-driver=$src/bench/scaling.sh
-# bench/scaling.sh reads SANDSHOT_EXE; the job scripts' convention is SANDSHOT_BIN.
-if [[ -z "${SANDSHOT_EXE:-}" && -n "${SANDSHOT_BIN:-}" ]]; then export SANDSHOT_EXE=$SANDSHOT_BIN; fi
-for m in "${modes[@]}"; do
-  cmd=(bash "$driver" "$m" --ranks "$ranks" --out "$out/$m")
-  [[ -n "$case_name" ]] && cmd+=(--case "$case_name")
-  cmd+=("${bench_args[@]}")
-  if ((dry)); then show "${cmd[@]}"; continue; fi
-  [[ -f "$driver" ]] || die "no bench driver at $driver"
-  mkdir -p "$out"
-  echo "=== scaling $m, ranks $ranks, job ${PBS_JOBID:-local}, $(date -u +%Y-%m-%dT%H:%M:%SZ)" | tee -a "$out/jobs.log"
-  "${cmd[@]}"
-done
+scaling_run "${PBS_JOBID:-local}"

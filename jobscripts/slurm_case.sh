@@ -48,45 +48,28 @@ A job exits at once (status 0) when DIR/final.h5 or DIR/observables.json exists:
 EOF
 }
 
-die() { echo "slurm_case: $*" >&2; exit 2; }
-show() { printf '%q ' "$@" | sed 's/ $//'; echo; }
-
+# lib.sh (the shared option parsing) lies beside this script. SLURM runs a copy of the script from its
+# spool folder: the job then finds lib.sh through SANDSHOT_JOBSCRIPTS (exported by --submit) or the
+# job's command path.
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-root=$(cd "$here/.." && pwd)
-case_file="" out="" ranks="" nodes="" rpn="" walltime="" margin=300 launcher=mpirun restart=none
-ckpt_minutes="" dependency="" partition="" account="" bin="" submit=0 dry=0
-sets=() submit_args=() mpi_args=()
+if [[ ! -f "$here/lib.sh" ]]; then
+  here=${SANDSHOT_JOBSCRIPTS:-$(scontrol show job "${SLURM_JOB_ID:-none}" 2>/dev/null | sed -n 's|^ *Command=\(/[^ ]*\)/[^/ ]*\( .*\)\{0,1\}$|\1|p')}
+  [[ -f "$here/lib.sh" ]] || { echo "slurm_case: no lib.sh beside the script; set SANDSHOT_JOBSCRIPTS to the jobscripts/ folder" >&2; exit 2; }
+fi
+prog=slurm_case
+# shellcheck source=jobscripts/lib.sh
+source "$here/lib.sh"
+launcher=mpirun partition=""
 while (($#)); do
   case $1 in
-    --case) case_file=${2:?--case needs a value}; shift 2 ;;
-    --out) out=${2:?--out needs a value}; shift 2 ;;
-    --ranks) ranks=${2:?}; shift 2 ;;
-    --nodes) nodes=${2:?}; shift 2 ;;
-    --ranks-per-node) rpn=${2:?}; shift 2 ;;
-    --time) walltime=${2:?}; shift 2 ;;
-    --margin) margin=${2:?}; shift 2 ;;
     --launcher) launcher=${2:?}; shift 2 ;;
-    --restart) restart=${2:?}; shift 2 ;;
-    --set) sets+=("${2:?--set needs key=value}"); shift 2 ;;
-    --checkpoint-minutes) ckpt_minutes=${2:?}; shift 2 ;;
-    --dependency) dependency=${2:?}; shift 2 ;;
     --partition) partition=${2:?}; shift 2 ;;
-    --account) account=${2:?}; shift 2 ;;
-    --submit-arg) submit_args+=("${2:?}"); shift 2 ;;
-    --mpi-arg) mpi_args+=("${2:?}"); shift 2 ;;
-    --bin) bin=${2:?}; shift 2 ;;
-    --submit) submit=1; shift ;;
-    --dry-run) dry=1; shift ;;
     -h|--help) usage; exit 0 ;;
-    *) die "unknown argument '$1' (see --help)" ;;
+    *) case_option "$@"; ((nshift)) || die "unknown argument '$1' (see --help)"; shift "$nshift" ;;
   esac
 done
-[[ -n "$case_file" ]] || die "--case is required (see --help)"
+case_resolve
 [[ "$launcher" == mpirun || "$launcher" == srun ]] || die "--launcher must be mpirun or srun"
-[[ "$restart" == none || "$restart" == latest ]] || die "--restart must be none or latest"
-for v in ranks nodes rpn margin; do
-  [[ -z "${!v}" || "${!v}" =~ ^[1-9][0-9]*$ ]] || die "--${v/rpn/ranks-per-node} must be a positive integer"
-done
 # A SLURM time limit in seconds: minutes, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS (sbatch --time);
 # empty for UNLIMITED/INFINITE.
 slurm_seconds() {
@@ -113,19 +96,6 @@ if [[ -n "$walltime" ]]; then
     die "--margin $margin s is not shorter than --time $walltime ($limit_s s): SLURM would signal the job at once; give a smaller --margin"
   fi
 fi
-if [[ -z "$out" ]]; then
-  name=$(basename "$case_file"); out=${SANDSHOT_OUT:-out}/${name%.*}
-fi
-abspath() { if [[ "$1" == /* ]]; then echo "$1"; else echo "$PWD/$1"; fi; }
-case_file=$(abspath "$case_file")
-out=$(abspath "$out")
-if [[ -z "$bin" ]]; then bin=${SANDSHOT_BIN:-${SANDSHOT_EXE:-$root/build/release/sandshot}}; fi
-bin=$(abspath "$bin")
-if [[ -z "$ranks" && -n "$nodes" && -n "$rpn" ]]; then ranks=$((nodes * rpn)); fi
-if [[ -n "$ranks" && -n "$nodes" && -n "$rpn" ]] && ((ranks > nodes * rpn)); then
-  die "--ranks $ranks is more than --nodes $nodes x --ranks-per-node $rpn"
-fi
-
 if ((submit)); then
   # Submit this script with sbatch; the job runs it again without --submit.
   [[ -f "$case_file" ]] || ((dry)) || die "no case file $case_file"
@@ -139,16 +109,12 @@ if ((submit)); then
   [[ -n "$dependency" ]] && cmd+=("--dependency=afterany:$dependency")
   [[ -n "$partition" ]] && cmd+=("--partition=$partition")
   [[ -n "$account" ]] && cmd+=("--account=$account")
-  cmd+=("${submit_args[@]}" "$here/slurm_case.sh" --case "$case_file" --out "$out" --bin "$bin"
-        --launcher "$launcher" --restart "$restart")
-  [[ -n "$ranks" ]] && cmd+=(--ranks "$ranks")
-  [[ -n "$rpn" ]] && cmd+=(--ranks-per-node "$rpn")
-  [[ -n "$ckpt_minutes" ]] && cmd+=(--checkpoint-minutes "$ckpt_minutes")
-  for a in "${mpi_args[@]}"; do cmd+=(--mpi-arg "$a"); done
-  for s in "${sets[@]}"; do cmd+=(--set "$s"); done
+  case_job_args --launcher "$launcher"
+  cmd+=("${submit_args[@]}" "$here/slurm_case.sh" "${job_args[@]}")
   if ((dry)); then show "${cmd[@]}"; exit 0; fi
   command -v sbatch >/dev/null || die "sbatch not found (no SLURM here?); try --dry-run"
   mkdir -p "$out"
+  export SANDSHOT_JOBSCRIPTS=$here
   id=$("${cmd[@]}")
   echo "${id%%;*}"
   exit 0
@@ -156,25 +122,7 @@ fi
 
 # ---- job mode: run the case now ----
 ranks=${ranks:-${SLURM_NTASKS:-1}}
-if [[ -e "$out/final.h5" || -e "$out/observables.json" ]]; then
-  echo "slurm_case: $out is complete (final.h5 or observables.json exists): nothing to do" >&2
-  exit 0
-fi
-restart_args=()
-if [[ "$restart" == latest ]]; then
-  if compgen -G "$out/checkpoints/ckpt-*.h5" >/dev/null; then
-    restart_args=(--restart latest)
-  elif ((dry)); then
-    echo "slurm_case: note: no checkpoint in $out/checkpoints yet; a real job would start fresh" >&2
-    restart_args=(--restart latest)
-  else
-    echo "slurm_case: warning: no checkpoint in $out/checkpoints: starting fresh" >&2
-  fi
-fi
-run_sets=("${sets[@]}")
-[[ -n "$ckpt_minutes" ]] && run_sets+=("output.checkpoint_wall_minutes=$ckpt_minutes")
-set_args=()
-for s in "${run_sets[@]}"; do set_args+=(--set "$s"); done
+case_job_prepare
 if [[ "$launcher" == srun ]]; then
   cmd=(srun "--ntasks=$ranks" --kill-on-bad-exit=1)
   [[ -n "$rpn" ]] && cmd+=("--ntasks-per-node=$rpn")
@@ -185,30 +133,7 @@ fi
 cmd+=("${mpi_args[@]}" "$bin" run "$case_file" --out "$out" "${set_args[@]}" "${restart_args[@]}")
 if ((dry)); then show "${cmd[@]}"; exit 0; fi
 
-[[ -x "$bin" ]] || die "no sandshot executable at $bin (set SANDSHOT_BIN or --bin)"
-mkdir -p "$out"
-{
-  echo "=== sandshot job ${SLURM_JOB_ID:-local} on $(hostname) at $(date -u +%Y-%m-%dT%H:%M:%SZ)"
-  echo "case: $case_file"
-  echo "overrides: ${run_sets[*]:-(none)}"
-  echo "restart: ${restart_args[*]:-(fresh start)}"
-  echo "version: $("$bin" --version 2>&1)"
-  echo "command: $(show "${cmd[@]}")"
-} | tee -a "$out/jobs.log"
-
-"${cmd[@]}" &
-pid=$!
-# shellcheck disable=SC2317  # invoked by the traps
-forward() {
-  echo "slurm_case: got SIG$1: forwarding SIGUSR1 to $launcher (pid $pid) for a checkpoint" | tee -a "$out/jobs.log"
-  kill -USR1 "$pid" 2>/dev/null || true
-}
-trap 'forward USR1' USR1
-trap 'forward TERM' TERM
-rc=0
-while kill -0 "$pid" 2>/dev/null; do
-  if wait "$pid"; then rc=0; else rc=$?; fi
-done
-trap - USR1 TERM
-echo "=== sandshot job ${SLURM_JOB_ID:-local}: exit status $rc at $(date -u +%Y-%m-%dT%H:%M:%SZ)" | tee -a "$out/jobs.log"
+case_job_start "${SLURM_JOB_ID:-local}" "$launcher" "${cmd[@]}"
+case_job_wait
+case_job_end
 exit "$rc"

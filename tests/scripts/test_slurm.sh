@@ -7,7 +7,8 @@
 #      once they are stepping: each checkpoints and exits 0, the next restarts from it, job 3 finishes and
 #      job 4 finds the case complete. The chain's final.h5 must equal an uninterrupted 1-rank run bit for
 #      bit (cases/tools/compare_final.py);
-#   2. jobscripts/slurm_case.sh with --launcher srun (2 ranks, srun --mpi=pmix): runs to the end;
+#   2. jobscripts/slurm_case.sh with --launcher srun (2 ranks, srun --mpi=pmix): runs to the end; then the
+#      script submitted by hand with sbatch (a spool copy that must find jobscripts/lib.sh) finds it complete;
 #   3. jobscripts/slurm_scaling.sh: a strong-scaling job (1 and 2 ranks) on a small generated bed;
 # and with --long also
 #   4. the time limit itself: a 2-minute job submitted with --signal=B:USR1@60 must be stopped by SLURM's
@@ -191,6 +192,14 @@ if ! grep -q "on 2 rank(s)" "$work/srun/slurm-$id.out" || [[ ! -f "$work/srun/fi
   fail "srun job $id did not run the case on 2 ranks to its end (see $work/srun/slurm-$id.out)"
 fi
 say "srun job $id: 2 ranks, finished"
+# The same script submitted by hand: SLURM runs a spool copy of it, which finds jobscripts/lib.sh through the
+# job's command path (no SANDSHOT_JOBSCRIPTS) and finds the run complete.
+id=$(env -u SANDSHOT_JOBSCRIPTS sbatch --parsable --output="$work/srun/byhand-%j.out" "$src/jobscripts/slurm_case.sh" \
+  --case "$case_file" --out "$work/srun" --bin "$bin")
+id=${id%%;*}
+expect_done "$id"
+grep -q "is complete" "$work/srun/byhand-$id.out" || fail "job $id submitted by hand did not run (see $work/srun/byhand-$id.out)"
+say "job $id submitted with sbatch by hand: found lib.sh and the run complete"
 
 # ---- 3. a strong-scaling job on a small bed (LAMMPS data file of 8 x 4 x 8 touching spheres) ----
 bed=$work/bed256.data
