@@ -55,6 +55,15 @@ set_tests_properties(layering PROPERTIES LABELS unit)
 set_tests_properties(layering_detects PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION "upward.cpp:3: core includes engine/.*direct_mpi.cpp:2: MPI_Allreduce in module engine.*sideways.hpp:2: contact includes geometry/.*same floor.*\n3 files, 3 layering violations")
 
+# The links of the Markdown documents (relative links and backticked repository paths) resolve
+# (tests/scripts/check_doc_links.py); doc_links_detects runs it on a fixture with one broken link of each kind.
+add_test(NAME doc_links COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_doc_links.py ${PROJECT_SOURCE_DIR})
+add_test(NAME doc_links_detects COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_doc_links.py
+         ${CMAKE_CURRENT_SOURCE_DIR}/scripts/doc_links_fixture)
+set_tests_properties(doc_links PROPERTIES LABELS unit)
+set_tests_properties(doc_links_detects PROPERTIES LABELS unit
+  PASS_REGULAR_EXPRESSION "docs/README.md:3: link to missing.md: no such file\ndocs/README.md:3: `cases/no_such_tool.py`: no such file in the repository\n3 links checked, 2 broken")
+
 # Tier 3: physics against analytic solutions and published reference numbers (tests/physics).
 add_executable(sandshot_physics_tests
   support/mpi_gtest_main.cpp

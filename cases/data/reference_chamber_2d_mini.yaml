@@ -1,7 +1,7 @@
 # Reference filling times of the small chamber (cases/disamatic/chamber_2d_mini.yaml) for the CI test
 # tests/cases/check_chamber.py: an ensemble of 6 inlet-noise seeds (seed and sources.0.seed = 100..105),
 # made with: mpirun -np 2 sandshot observe cases/disamatic/chamber_2d_mini.yaml --seeds 6 --seed-base 100 --noise s=0 ...
-# (2026-12-13). mean and sd (sample) over the seeds, in s. The test runs the case's own seed (3).
+# mean and sd (sample) over the seeds, in s. The test runs the case's own seed (3).
 reference:
   t1_robust: {mean: 0.06427, sd: 0.00283}
   t1: {mean: 0.05182, sd: 0.00637}

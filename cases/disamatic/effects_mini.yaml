@@ -51,7 +51,7 @@ effects:
       random parking (cases/README.md "type: slot"), so the sizes delivered are those drawn; the time
       step follows the smallest radius (1 mm), 2.5x the base model's steps. At sigma 0 the effect is
       the base model's radius with parked instead of lattice rows (the diagnosis takes the base runs for
-      it; 2 seeds differed from the base by at most 2.2 single-run sd per time, measured 2026-12-13)
+      it; 2 seeds differed from the base by at most 2.2 single-run sd per time)
     set: ["sources.0.radius=~", "sources.0.radius_distribution={kind: lognormal, median: 0.002, sigma: {value}, min: 0.001, max: 0.004}", "neighbor.max_radius=0.004"]
     parameter: {name: sigma_ln_r, unit: "1", prior: [0, 0.3], baseline: 0}
   # Model-form choices: discrete entries, each variant a --set; the baseline is the case's own setting.

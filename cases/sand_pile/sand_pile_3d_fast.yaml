@@ -6,7 +6,7 @@
 # FAST: E = 1.5e+08 Pa, above the 5 % two-sphere overlap rule at 2.5 m/s (1.19e+08 Pa):
 # at 1e8 Pa (the 2-D fast case's E) this slice reached 5.6 % R in the discharge; delta ~ E^(-2/5).
 # at_rest: 2 mm/s r.m.s. (m v^2 / 2 = 1.8e-11 J per sphere), translational only: the law has no twisting
-# resistance, so a sphere held by one contact spins about its normal without loss (session 13).
+# resistance, so a sphere held by one contact spins about its normal without loss.
 # Geometry (mm, y up, x = 0 the rig's axis; as sand_pile_2d.yaml): table plane y = 0; box: floor y = 7,
 #   inner walls x = +-60, outer x = +-67, rim y = 82; hopper: straight sloped sides from the orifice
 #   (x = +-20, y = 251) to the top (x = +-90, y = 401); lid at the orifice, removed at t = 0.25 s.

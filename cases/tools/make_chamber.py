@@ -269,7 +269,7 @@ DEPTH_FAST_3D = 0.025     # m: fast preset, R = 2.5 mm -> 5 diameters
 DEPTH_MINI_3D = 0.020     # m: quarter-scale mini, R = 2 mm -> 5 diameters
 MILLION_N = 1.0e6         # the headline slice holds more than this many R = 1 mm spheres when full
 MILLION_CKPT_MIN = 30     # checkpoint every this many wall-clock minutes
-RATE_PER_CORE = 2.6e6     # particle-steps / s / core: the 3-D fast 2.0 bar shot (session 8, cases/README.md), as
+RATE_PER_CORE = 2.6e6     # particle-steps / s / core: the 3-D fast 2.0 bar shot (cases/results/cost.md), as
                           # cases/tools/cost_table.py RATE_3D (the million segment's lattice ran at 6.2e6: a shot is dearer)
 
 

@@ -146,7 +146,7 @@ def case_text(title, R, D, E, W_pp, comments, slice_h, thermo_every, overlap_eve
 def main():
     written = []
     # FAST: R = 1 mm (Table 2), W_pp = 0.3 (Table 3, 3-D), D = 10 mm. E = 1.5e8 Pa: at the 2-D fast case's 1e8 Pa
-    # this slice measured 5.6 % R (session 11); delta ~ E^(-2/5) asks for >= 1.33e8; 1.5e8 is expected to give ~4.8 % R.
+    # this slice measured 5.6 % R; delta ~ E^(-2/5) asks for >= 1.33e8; 1.5e8 is expected to give ~4.8 % R.
     R, D = 0.001, 0.010
     E_FAST = 1.5e8
     E_rule = fast_youngs_modulus(R, RHO_3D, V_IMPACT, dimension=3)
@@ -155,7 +155,7 @@ def main():
                           [f"FAST: E = {E_FAST:.3g} Pa, above the 5 % two-sphere overlap rule at {V_IMPACT:g} m/s ({E_rule:.3g} Pa):",
                            "at 1e8 Pa (the 2-D fast case's E) this slice reached 5.6 % R in the discharge; delta ~ E^(-2/5).",
                            "at_rest: 2 mm/s r.m.s. (m v^2 / 2 = 1.8e-11 J per sphere), translational only: the law has no twisting",
-                           "resistance, so a sphere held by one contact spins about its normal without loss (session 13)."],
+                           "resistance, so a sphere held by one contact spins about its normal without loss."],
                           slice_h=0.010, thermo_every=20000, overlap_every=500, energy=0.5 * m * 0.002 ** 2, bin_width=0.002)
     written.append(("sand_pile_3d_fast.yaml", txt, N))
     # SMALL: R = 2 mm, Bond-number scaling W = 0.3 (R / 1 mm)^2, E by the 5 % overlap rule, D = 20 mm.

@@ -138,7 +138,7 @@ def run_point(bin_, case, out, sets, ranks, side_by_side):
         return out, "done before", 0.0
     os.makedirs(out, exist_ok=True)
     # Each mpirun binds its ranks from core 0 on, unaware of the others: two 1-rank jobs side by side
-    # would share core 0 and leave core 1 idle (seen 2026-12-14). Unbound, the kernel spreads them.
+    # would share core 0 and leave core 1 idle (seen on this project's VM). Unbound, the kernel spreads them.
     binding = ["--bind-to", "none"] if side_by_side else []
     cmd = ["mpirun", "-np", str(ranks), "--oversubscribe", *binding, bin_, "run", case, "--out", out, "--quiet"]
     for s in sets:
@@ -187,7 +187,7 @@ def collect(name, default_case, points, base):
         if name.startswith("pile"):
             row["h_p_mm"] = 1000 * value(obs, "h_p")
             # pile_arched: the discharge stopped before the box was full; runs from before the flag
-            # (2026-12-13) are judged by its main sign, a pile top below the rim.
+            # existed are judged by its main sign, a pile top below the rim.
             arched = value(obs, "pile_arched")
             row["arched"] = int(arched == 1 or (math.isnan(arched) and row["h_p_mm"] < 0))
             row["at_rest_s"] = value(obs, "at_rest_time")

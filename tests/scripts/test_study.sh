@@ -14,7 +14,7 @@ status=0
 fail() { echo "FAIL: $*"; status=1; }
 
 # The READMEs call the tools by path (`cases/tools/study.py run ...`): each must be executable (study.py and
-# carry.py were not until session 11: "Permission denied").
+# carry.py once were not: "Permission denied").
 for tool in "$src"/cases/tools/*.py; do
   [ -x "$tool" ] || fail "${tool#"$src"/} is not executable"
 done

@@ -288,7 +288,7 @@ double run_sampling_overlap(engine::Simulation& sim, double t_end) {
 // Before the hold, the paper's
 // noise moved the last layer's grains 0.1-0.3 R sideways per layer time and blocked the next layer's
 // sites: 69.4 % delivered with the FCC sites alone, 83.7 % with positions tried around the blocked ones
-// (measured 2026-12-13 on this setup to 0.04 s). With the two newest layers held (they move rigidly and
+// (measured on this setup to 0.04 s). With the two newest layers held (they move rigidly and
 // get their noise on release) and square layers that wrap across the seam: 98.4 % (the rest is the
 // credit of the layer being filled).
 TEST(SlotSource, NoisyDenseStreamInAPeriodicSliceIsMostlyDelivered) {
