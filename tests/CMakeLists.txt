@@ -240,6 +240,13 @@ add_test(NAME study_tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_s
 set_tests_properties(study_tool PROPERTIES LABELS unit TIMEOUT 120
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
+# The generated case files are what their generators write now (cases/tools/make_chamber.py and
+# make_pile3d.py with --check: nothing written, status 1 naming each file that differs); the chamber's 3-D
+# time steps come from `sandshot check` of this build.
+add_test(NAME case_generators
+         COMMAND bash -c "/usr/bin/python3 ${PROJECT_SOURCE_DIR}/cases/tools/make_chamber.py --check --bin $<TARGET_FILE:sandshot> && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/cases/tools/make_pile3d.py --check")
+set_tests_properties(case_generators PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "${_ckpt_env}")
+
 # The small DISAMATIC chamber (cases/disamatic/chamber_2d_mini.yaml) on 2 ranks: geometry, particle
 # accounting, the order of t1..t8, and the filling times against the stored ensemble reference.
 add_test(NAME cases_chamber_mini

@@ -88,4 +88,4 @@ probes:
 stop:
   after_event: {event: t8, delay: 0.02}
 neighbor: {max_radius: 0.0025}
-output: {thermo_every: 20000, final_state: true, snapshot_every: 13315}
+output: {thermo_every: 20000, final_state: true, snapshot_every: 13309}

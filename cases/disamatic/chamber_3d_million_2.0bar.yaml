@@ -10,7 +10,7 @@
 # COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling
 # to t8, then full), r = particle-steps / s / core (2.6e+06 measured on the 3-D fast 2.0 bar shot, cases/README.md; the
 # dilute jet is cheaper, load imbalance dearer). Here: N_full = 1.067e+06, t_end = 0.89 s, dt ~ 1.5e-07 s
-# (`sandshot check` prints the engine's), 5.94e+06 steps, N_avg = 6.23e+05 -> ~396 core-hours
+# (`sandshot check` prints the engine's), 5.94e+06 steps, N_avg = 6.23e+05 -> ~395 core-hours
 # (~6 h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).
 # Checkpoints every 30 wall-clock minutes (keep 3); run it as a restart chain, e.g.
 # jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_2.0bar.yaml --jobs 4 --nodes 1

@@ -5,7 +5,7 @@
 # (reduced from 17 GPa), W_pp = 1.2 J/m^2.
 # SMALL: R = 2 mm; W_pp = 0.3 (R / 1 mm)^2 = 1.2 J/m^2 keeps the granular Bond number (pull-off /
 # weight ~ W / (rho g R^2)) of the R = 1 mm grains; E = 1.19e+08 Pa keeps the undamped head-on overlap of two
-# spheres (m = 7.037e-05 kg) at 5 % R at 2.5 m/s (make_chamber.py fast_youngs_modulus).
+# spheres (m = 7.037e-05 kg) at 5 % R at 2.5 m/s (sandshot_tools.py fast_youngs_modulus).
 # at_rest: 2 mm/s r.m.s. (m v^2 / 2 per sphere), translational only (no twisting resistance: see the fast case).
 # Geometry (mm, y up, x = 0 the rig's axis; as sand_pile_2d.yaml): table plane y = 0; box: floor y = 7,
 #   inner walls x = +-60, outer x = +-67, rim y = 82; hopper: straight sloped sides from the orifice

@@ -17,37 +17,31 @@ Prints a markdown table.
 import argparse
 import math
 import os
-import re
-import subprocess
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from make_chamber import (PHI_BED, PHI_BED_3D, RATE_PER_CORE, T8, areas, core_hours, geometry,  # noqa: E402
-                          mean_particles_of_shot, million_depth)
+from sandshot_tools import (PHI_BED, PHI_BED_3D, RATE_PER_CORE, ROOT, T8, areas, check, core_hours, default_bin,
+                            geometry, mean_particles_of_shot, million_depth)
 
 # Measured rates (particle-steps / s / core) on this project's 2-vCPU VM (cases/results/cost.md):
 RATE_2D_PILE = 3.8e6     # sand_pile_2d_fast W 0.5 mu_r 0.3: 3394 discs x 1,512,000 steps / 1343 s (study pile2d)
 RATE_2D_CHAMBER = 7.6e6  # chamber_2d_fast_2.0bar: 925,895 steps in 1028 s x N_full 8428 (the formula below), i.e. per full-chamber disc
-RATE_3D = RATE_PER_CORE  # 2.6e6, the 3-D fast 2.0 bar shot to 0.561 s: 1.377e10 particle-steps in 2661 s on 2 ranks (make_chamber's
-                         # headline cost; the million segment's pre-filled lattice ran at 6.2e6)
+RATE_3D = RATE_PER_CORE  # 2.6e6, the 3-D fast 2.0 bar shot to 0.561 s: 1.377e10 particle-steps in 2661 s on 2 ranks (the headline
+                         # slice's cost in make_chamber.py; the million segment's pre-filled lattice ran at 6.2e6)
 RATE_3D_PILE = 3.6e6     # sand_pile_3d_fast mu_r 0.3 (E 1e8): thermo lines from step 280,000 to 636,847 (t 0.43-0.99 s,
                          # the discharge) gave 3.3-3.9e6 on 1 rank with a core of its own (a second 1-rank job on the other);
                          # 1.3e6 before, from sand_pile_3d_small with 3-4 jobs sharing the 2 cores
 
 
 def steps_to_end(bin_, case):
-    out = subprocess.run([bin_, "check", case], capture_output=True, text=True)
-    m = re.search(r"steps to the end: (\d+)", out.stdout + out.stderr)
-    if not m:
-        sys.exit(f"cost_table: `sandshot check {case}` printed no step count:\n{out.stderr}")
-    return int(m.group(1))
+    try:
+        return check(case, bin_).steps
+    except RuntimeError as e:
+        sys.exit(f"cost_table: {e}")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.environ.get("SANDSHOT_BIN", os.path.join(ROOT, "build/release/sandshot")))
+    ap.add_argument("--bin", default=default_bin())
     ap.add_argument("--rate-2d-pile", type=float, default=RATE_2D_PILE)
     ap.add_argument("--rate-2d-chamber", type=float, default=RATE_2D_CHAMBER)
     ap.add_argument("--rate-3d", type=float, default=RATE_3D)

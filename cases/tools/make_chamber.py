@@ -4,9 +4,13 @@
 The paper gives the chamber section (0.48 m wide, 0.50 m high), the sand slot (0.04 m, centred at the
 top) and "three ribs on the fixed pattern plate (right-hand wall) forming four cavities"; it gives no
 rib, cavity or vent dimensions and only t8 per pressure. Everything marked CHOICE below is our
-reconstruction, documented in cases/README.md "DISAMATIC chamber"; change it here and re-run:
+reconstruction, documented in cases/README.md "DISAMATIC chamber"; the shared part (geometry, areas, inlet
+knots, bed packings) is in sandshot_tools.py, the case files' form here. Change them and re-run:
 
-    /usr/bin/python3 cases/tools/make_chamber.py            # rewrites cases/disamatic/*.yaml
+    /usr/bin/python3 cases/tools/make_chamber.py [--bin SANDSHOT] [--check]   # rewrites cases/disamatic/*.yaml
+
+The 3-D cases' snapshot interval and the headline slice's cost estimate need the engine's time step: the
+script asks `sandshot check` (the executable of --bin) for it.
 
 2-D: chamber_2d_*.yaml (polylines). 3-D periodic slices (Section 5.2, "a 3-D slice simulation"):
 chamber_3d_fast_*.yaml (R = 2.5 mm, D = DEPTH_FAST_3D), chamber_3d_mini.yaml (the quarter-scale mini, D =
@@ -21,73 +25,13 @@ phi_in v W_s t8 = phi_bed A_total, and split t2, t4, t6 in proportion to the cum
 constant volumetric rate: the only assumption that uses no unreported time). The knots are written
 into each case as `speed: {times, values}` so measured t2, t4, t6 can replace them.
 """
+import argparse
 import math
-import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-OUT = os.path.join(os.path.dirname(HERE), "disamatic")
-
-PHI_BED = 0.70                          # MEASURED: solid fraction of the deposited cohesive 2-D bed (the mini shot
-                                        # packs at 0.68-0.70, far looser than random discs' 0.82: cohesion and
-                                        # rolling resistance keep voids open; cases/README.md "DISAMATIC chamber")
-# DEVIATION: the paper computes the particle rate with the hexagonal packing 0.9069 but its velocities
-# v_i = A_i / (dt_i W_s) fill the area at the slot's volume rate, i.e. a stream as dense as the bed. We
-# take the stream at the bed's packing, so v = A / (W_s t8) is the paper's own formula; a hexagonal
-# stream also cannot be injected with the paper's noise (the slot source then delivers ~78 %).
-PHI_IN = PHI_BED
-PHI_BED_3D = 0.54                       # MEASURED: solid fraction of the deposited cohesive 3-D bed (the fast 2.0 bar
-                                        # slice's settled bottom 0.532-0.543, the mini's 0.524-0.532; cases/README.md)
-PHI_IN_3D = PHI_BED_3D                  # 3-D stream at the bed's packing, as in 2-D (the DEVIATION above)
-G = 9.82
-T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}  # Section 5.1, measured
-
-
-def geometry(scale, slot_width=None, R=0.001):
-    """The reconstructed chamber at `scale` (1 = the paper's size). Lengths in m, x to the right, y up.
-    A scaled-down chamber may keep a wider slot (`slot_width`) so that it stays several grains wide."""
-    W, H, Ws = 0.48 * scale, 0.50 * scale, slot_width or 0.04 * scale
-    rib_len, rib_thick = 0.06 * scale, 0.02 * scale           # CHOICE: ribs 60 mm deep, 20 mm thick
-    rib_bottoms = [0.10 * scale, 0.20 * scale, 0.30 * scale]  # CHOICE: cavities 1-3 100/80/80 mm high, cavity 4 180 mm
-    neck = max(0.03 * scale, 8 * R)                           # CHOICE: slot neck above the chamber roof (inlet lives here)
-    box = 0.01                                                # the paper's 10 mm x 10 mm probe boxes (not scaled)
-    x0 = (W - Ws) / 2
-    return dict(R=R, W=W, H=H, Ws=Ws, x0=x0, x1=x0 + Ws, rib_len=rib_len, rib_thick=rib_thick, rib_bottoms=rib_bottoms,
-                neck=neck, box=box, tip=W - rib_len)
-
-
-def areas(g):
-    """A_1..A_4: the chamber area below the rib corners (t2, t4, t6) and the rest up to the roof (t8)."""
-    W, H = g["W"], g["H"]
-    levels = g["rib_bottoms"] + [H]
-    rib_area = g["rib_len"] * g["rib_thick"]
-    out, prev = [], 0.0
-    for k, y in enumerate(levels):
-        ribs_below = sum(1 for b in g["rib_bottoms"] if b + g["rib_thick"] <= y)
-        ribs_before = sum(1 for b in g["rib_bottoms"] if b + g["rib_thick"] <= prev) if k else 0
-        out.append(W * (y - prev) - rib_area * (ribs_below - ribs_before))
-        prev = y
-    return out
-
-
-def knots(g, t8, phi_in=PHI_IN, phi_bed=PHI_BED):
-    """Depth cancels in 3-D: the slot spans the whole slice depth (a central slice of the 0.54 m deep slot)."""
-    A = areas(g)
-    total = sum(A)
-    v = phi_bed * total / (phi_in * g["Ws"] * t8)
-    cum = [sum(A[: k + 1]) for k in range(3)]
-    times = [0.0] + [t8 * c / total for c in cum]
-    return times, [v] * 4, A
-
-
-def fast_youngs_modulus(R, rho, v_max, overlap=0.05, nu=0.3, dimension=2):
-    """E that keeps the largest Hertz overlap of two equal grains at `overlap` R when they meet head-on at
-    v_max (undamped): delta^(5/2) = 15 m* v^2 / (16 E* sqrt(R*)). Mass as the engine's: a 2-D disc
-    2 pi rho R^3, a sphere 4/3 pi rho R^3 (make_pile3d.py uses the sphere form too)."""
-    m = (2 * math.pi if dimension == 2 else 4.0 / 3.0 * math.pi) * rho * R ** 3
-    m_eff, R_eff, delta = m / 2, R / 2, overlap * R
-    E_eff = 15 * m_eff * v_max ** 2 / (16 * math.sqrt(R_eff) * delta ** 2.5)
-    return E_eff * 2 * (1 - nu ** 2)
+from sandshot_tools import (G, MILLION_N, PHI_BED, PHI_BED_3D, PHI_IN, PHI_IN_3D, RATE_PER_CORE, T8, areas,
+                            check_text, core_hours, default_bin, fast_youngs_modulus, geometry, knots,
+                            mean_particles_of_shot, million_depth, write_cases)
 
 
 def polyline(name, pts, closed=False):
@@ -267,48 +211,11 @@ def case_text(name, title, scale, R, E, W_pp, mu_s, t8, pressure, end, extra_com
 # z-direction"). The slice depths are parameters; each is at least 5 diameters.
 DEPTH_FAST_3D = 0.025     # m: fast preset, R = 2.5 mm -> 5 diameters
 DEPTH_MINI_3D = 0.020     # m: quarter-scale mini, R = 2 mm -> 5 diameters
-MILLION_N = 1.0e6         # the headline slice holds more than this many R = 1 mm spheres when full
 MILLION_CKPT_MIN = 30     # checkpoint every this many wall-clock minutes
-RATE_PER_CORE = 2.6e6     # particle-steps / s / core: the 3-D fast 2.0 bar shot (cases/results/cost.md), as
-                          # cases/tools/cost_table.py RATE_3D (the million segment's lattice ran at 6.2e6: a shot is dearer)
-
-
-def mean_particles_of_shot(n_full, t8, end):
-    """Particles averaged over a shot that fills linearly to n_full by t8 and stays full to `end`."""
-    return n_full * (end - t8 / 2) / end
-
-
-def core_hours(n_mean, steps, rate=RATE_PER_CORE):
-    """Measured throughput x particle-steps: core-hours of a run."""
-    return n_mean * steps / rate / 3600
 W3D = 0.3                 # Table 3, 3-D cohesion at R = 1 mm
 
 
-def million_depth(R=0.001):
-    """The smallest whole-mm depth with 5 % margin whose filled chamber holds more than MILLION_N spheres."""
-    A = sum(areas(geometry(1.0, None, R)))
-    d_min = MILLION_N * (4.0 / 3.0 * math.pi * R ** 3) / (PHI_BED_3D * A)
-    return math.ceil(1.05 * d_min * 1e3) / 1e3, d_min, A
-
-
-def time_step_estimate(R, rho, E, v_max, nu=0.3, dt_fraction=0.25, collision_steps=20, alpha=10.75, E_wall=2.0e11):
-    """The engine's dt: auto (src/engine/timestep.cpp) for spheres of one size against each other and a steel wall:
-    min(dt_fraction Rayleigh, Hertz duration / collision_steps, R / (10 v), dashpot m / gamma at the undamped
-    peak overlap); alpha = 10.75 is the dashpot for e = 0.01 with clipped tension. `sandshot check` prints it."""
-    G_mod = E / (2 * (1 + nu))
-    t_ray = math.pi * R * math.sqrt(rho / G_mod) / (0.1631 * nu + 0.8766)
-    m = 4.0 / 3.0 * math.pi * rho * R ** 3
-    lims = [dt_fraction * t_ray, R / (10 * v_max)]
-    for e_eq, r_eq, m_eq in ((E / (2 * (1 - nu ** 2)), R / 2, m / 2),
-                             (1 / ((1 - nu ** 2) / E + (1 - nu ** 2) / E_wall), R, m)):
-        dmax = (15 * m_eq * v_max ** 2 / (16 * e_eq * math.sqrt(r_eq))) ** 0.4
-        lims.append(2.94326 * dmax / v_max / collision_steps)
-        k = 4.0 / 3.0 * e_eq * math.sqrt(r_eq)
-        lims.append(m_eq / (alpha * math.sqrt(m_eq * k) * dmax ** 0.25))
-    return min(lims)
-
-
-def cases_3d():
+def cases_3d(bin_):
     written = []
     R_paper = 0.001
     for p, t8 in T8.items():
@@ -319,13 +226,16 @@ def cases_3d():
         v_max = v + math.sqrt(2 * G * g["H"]) + 1.0
         E = fast_youngs_modulus(R, 2100.0, v_max, dimension=3)
         W = W3D * (R / R_paper) ** 2
-        # Snapshots every ~0.01 s, for the flow pictures at t2, t4, t6 (plot_shot.py takes the nearest).
-        snapshot_every = round(0.01 / time_step_estimate(R, 2100.0, float(f"{E:.3g}"), v_max))
-        txt = case_text(f"chamber_3d_fast_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, FAST preset (R = 2.5 mm, E = {E:.3g} Pa, D = {D * 1e3:g} mm)",
-                        1.0, R, float(f"{E:.3g}"), W, 0.5, t8, p, t8 + 0.15,
-                        [f"FAST: E sized for a 5 % sphere-sphere overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
-                         f"W_pp = 0.3 (R / 1 mm)^2 = {W:.4g} J/m^2 (Table 3's 3-D W at the paper's R, Bond-number scaling); density 2100 (Table 2, 3-D)."],
-                        v_max=v_max, thermo_every=20000, depth=D, phi_in=PHI_IN_3D, snapshot_every=snapshot_every)
+
+        def fast_3d(snapshot_every):
+            return case_text(f"chamber_3d_fast_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, FAST preset (R = 2.5 mm, E = {E:.3g} Pa, D = {D * 1e3:g} mm)",
+                             1.0, R, float(f"{E:.3g}"), W, 0.5, t8, p, t8 + 0.15,
+                             [f"FAST: E sized for a 5 % sphere-sphere overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
+                              f"W_pp = 0.3 (R / 1 mm)^2 = {W:.4g} J/m^2 (Table 3's 3-D W at the paper's R, Bond-number scaling); density 2100 (Table 2, 3-D)."],
+                             v_max=v_max, thermo_every=20000, depth=D, phi_in=PHI_IN_3D, snapshot_every=snapshot_every)
+        # Snapshots every ~0.01 s, for the flow pictures at t2, t4, t6 (plot_shot.py takes the nearest), at the
+        # engine's time step (`sandshot check` of the case; the snapshots do not change it).
+        txt = fast_3d(round(0.01 / check_text(fast_3d(0), bin_).dt))
         written.append((f"chamber_3d_fast_{p}.yaml", txt))
         # Headline: the paper's material (Tables 2-3, R = 1 mm, E = 17 GPa) in a slice deep enough for > 1e6 spheres.
         R = R_paper
@@ -335,24 +245,27 @@ def cases_3d():
         v_max = v + math.sqrt(2 * G * g["H"]) + 1.0
         end = t8 + 0.15
         n_full = PHI_BED_3D * A * D / (4.0 / 3.0 * math.pi * R ** 3)
-        dt = time_step_estimate(R, 2100.0, 1.7e10, v_max)
-        steps = end / dt
         n_avg = mean_particles_of_shot(n_full, t8, end)
-        core_h = core_hours(n_avg, steps)
-        txt = case_text(f"chamber_3d_million_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, HEADLINE (paper material, > 1e6 spheres)",
-                        1.0, R, 1.7e10, W3D, 0.5, t8, p, end,
-                        [f"HEADLINE jobscript case: Tables 2-3 (R = 1 mm, E = 17 GPa, W_pp = 0.3, density 2100). Depth: N > {MILLION_N:.0e} needs",
-                         f"D > N (4/3 pi R^3) / (phi_bed A) = {d_min * 1e3:.2f} mm (A = {A:.4g} m^2, phi_bed = {PHI_BED_3D}); D = {D * 1e3:g} mm (5 % margin,",
-                         f"whole mm) holds {n_full:.4g} spheres when full.",
-                         "COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling",
-                         f"to t8, then full), r = particle-steps / s / core ({RATE_PER_CORE:.2g} measured on the 3-D fast 2.0 bar shot, cases/README.md; the",
-                         f"dilute jet is cheaper, load imbalance dearer). Here: N_full = {n_full:.4g}, t_end = {end:.3g} s, dt ~ {dt:.3g} s",
-                         f"(`sandshot check` prints the engine's), {steps:.3g} steps, N_avg = {n_avg:.3g} -> ~{core_h:.0f} core-hours",
-                         f"(~{core_h / 64:.0f} h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).",
-                         f"Checkpoints every {MILLION_CKPT_MIN} wall-clock minutes (keep 3); run it as a restart chain, e.g.",
-                         f"jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_{p}.yaml --jobs 4 --nodes 1",
-                         "--ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest."],
-                        v_max=v_max, thermo_every=20000, depth=D, checkpoint_minutes=MILLION_CKPT_MIN, phi_in=PHI_IN_3D)
+
+        def million(dt):
+            steps = end / dt
+            core_h = core_hours(n_avg, steps)
+            return case_text(f"chamber_3d_million_{p}", f"DISAMATIC sand shot, 3-D periodic slice, {p}, HEADLINE (paper material, > 1e6 spheres)",
+                             1.0, R, 1.7e10, W3D, 0.5, t8, p, end,
+                             [f"HEADLINE jobscript case: Tables 2-3 (R = 1 mm, E = 17 GPa, W_pp = 0.3, density 2100). Depth: N > {MILLION_N:.0e} needs",
+                              f"D > N (4/3 pi R^3) / (phi_bed A) = {d_min * 1e3:.2f} mm (A = {A:.4g} m^2, phi_bed = {PHI_BED_3D}); D = {D * 1e3:g} mm (5 % margin,",
+                              f"whole mm) holds {n_full:.4g} spheres when full.",
+                              "COST ESTIMATE: core-hours = N_avg * (t_end / dt) / (r * 3600), N_avg = N_full (t_end - t8 / 2) / t_end (linear filling",
+                              f"to t8, then full), r = particle-steps / s / core ({RATE_PER_CORE:.2g} measured on the 3-D fast 2.0 bar shot, cases/README.md; the",
+                              f"dilute jet is cheaper, load imbalance dearer). Here: N_full = {n_full:.4g}, t_end = {end:.3g} s, dt ~ {dt:.3g} s",
+                              f"(`sandshot check` prints the engine's), {steps:.3g} steps, N_avg = {n_avg:.3g} -> ~{core_h:.0f} core-hours",
+                              f"(~{core_h / 64:.0f} h on 64 cores at perfect scaling). Memory: ~0.6-0.9 kB per particle (bench/README.md, 2M bed).",
+                              f"Checkpoints every {MILLION_CKPT_MIN} wall-clock minutes (keep 3); run it as a restart chain, e.g.",
+                              f"jobscripts/slurm_restart_chain.sh --case cases/disamatic/chamber_3d_million_{p}.yaml --jobs 4 --nodes 1",
+                              "--ranks-per-node 64 --time 24:00:00 --out OUT (jobscripts/README.md); each job resumes with --restart latest."],
+                             v_max=v_max, thermo_every=20000, depth=D, checkpoint_minutes=MILLION_CKPT_MIN, phi_in=PHI_IN_3D)
+        # The header quotes the engine's dt (`sandshot check` of the case; the header does not change it).
+        txt = million(check_text(million(1.0), bin_).dt)
         written.append((f"chamber_3d_million_{p}.yaml", txt))
     # Quarter-scale mini (the 2-D mini's slice): R = 2 mm, 20 mm slot, 3 m/s inlet.
     R, scale, v_in, slot, D = 0.002, 0.25, 3.0, 0.024, DEPTH_MINI_3D
@@ -384,6 +297,11 @@ def cases_3d():
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bin", default=default_bin(), help="sandshot executable whose `check` gives the 3-D cases' time "
+                    "steps (default: $SANDSHOT_BIN, else build/release/sandshot)")
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 if a case file differs from this output")
+    a = ap.parse_args()
     R_paper, E_paper, W2d = 0.001, 1.7e10, 0.5
     written = []
     for p, t8 in T8.items():
@@ -403,7 +321,7 @@ def main():
                         float(f"{E:.3g}"), W2d * (R / R_paper) ** 2, 0.5, t8, p, t8 + 0.15,
                         [f"FAST: E sized for a 5 % overlap at v_max = {v_max:.3g} m/s (inlet + free fall over H + 1 m/s noise);",
                          f"W_pp = 0.5 (R / 1 mm)^2 = {W2d * (R / R_paper) ** 2:.4g} J/m^2 keeps the Bond number of the paper's grains."],
-                        # Snapshots every ~0.01 s (dt 0.68-0.75 us, `sandshot check`; time_step_estimate is for spheres),
+                        # Snapshots every ~0.01 s (dt 0.68-0.75 us, `sandshot check`),
                         # for the flow pictures at t2, t4, t6 (plot_shot.py takes the nearest).
                         v_max=v_max, thermo_every=20000, snapshot_every=13000)
         written.append((f"chamber_2d_fast_{p}.yaml", txt))
@@ -447,19 +365,15 @@ def main():
                         t8_half + 0.1, half_comment + ["Same as cases/disamatic/chamber_2d_half_2.0bar.yaml, with snapshots for the flow pictures."],
                         v_max=v_max, thermo_every=20000, seed=5, slot_width=slot, snapshot_every=steps_per_snapshot,
                         phi_in=phi_small)
-    with open(os.path.join(os.path.dirname(OUT), "default.yaml"), "w") as f:
-        f.write(default)
-    print("wrote cases/default.yaml")
-    written += cases_3d()
-    os.makedirs(OUT, exist_ok=True)
-    for fname, txt in written:
-        with open(os.path.join(OUT, fname), "w") as f:
-            f.write(txt)
-        print("wrote", os.path.join("cases/disamatic", fname))
-    print("knots (constant-rate split), 2-D full scale:")
-    for p, t8 in T8.items():
-        times, values, A = knots(geometry(1.0), t8)
-        print(f"  {p}: t8 = {t8} s, t2/t4/t6 = {', '.join(f'{t:.3f}' for t in times[1:])} s, v = {values[0]:.3f} m/s")
+    written += cases_3d(a.bin)
+    files = [("cases/default.yaml", default, "")] + [(f"cases/disamatic/{fname}", txt, "") for fname, txt in written]
+    status = write_cases(files, a.check)
+    if not a.check:
+        print("knots (constant-rate split), 2-D full scale:")
+        for p, t8 in T8.items():
+            times, values, A = knots(geometry(1.0), t8)
+            print(f"  {p}: t8 = {t8} s, t2/t4/t6 = {', '.join(f'{t:.3f}' for t in times[1:])} s, v = {values[0]:.3f} m/s")
+    return status
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ the rig's 300 mm long side becomes a slice of depth D, periodic in z. Every wall
 rectangle) spanning the slice depth and 2R beyond it on each side, so that a particle near the periodic
 seam (or its ghost) never meets a polygon edge.
 
-    /usr/bin/python3 cases/tools/make_pile3d.py      # rewrites cases/sand_pile/sand_pile_3d_*.yaml
+    /usr/bin/python3 cases/tools/make_pile3d.py [--check]     # rewrites cases/sand_pile/sand_pile_3d_*.yaml
 
 Filling ("in 3-D by random placement", Section 4.4): `random_fill` blocks (random sequential addition at
 solid fraction PHI_RSA) stacked in the trapezoidal hopper, each block a box whose lower corners stay R
@@ -16,14 +16,11 @@ level: its 3399 discs (R = 1 mm, bed solid fraction 0.82) settle to a bed of are
 the 3-D slice gets the same bed at the 3-D solid fraction PHI_BED_3D, N = PHI_BED_3D A_bed D / (4/3 pi R^3).
 The sand settles on the lid, the lid is removed at LID_TIME, and the run stops at rest.
 """
+import argparse
 import math
-import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-from make_chamber import fast_youngs_modulus  # noqa: E402  (the 5 % overlap rule, one copy)
-OUT = os.path.join(os.path.dirname(HERE), "sand_pile")
+from sandshot_tools import fast_youngs_modulus, write_cases
 
 G = 9.82
 RHO_3D = 2100.0          # Table 2, 3-D density
@@ -144,6 +141,9 @@ def case_text(title, R, D, E, W_pp, comments, slice_h, thermo_every, overlap_eve
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 if a case file differs from this output")
+    a = ap.parse_args()
     written = []
     # FAST: R = 1 mm (Table 2), W_pp = 0.3 (Table 3, 3-D), D = 10 mm. E = 1.5e8 Pa: at the 2-D fast case's 1e8 Pa
     # this slice measured 5.6 % R; delta ~ E^(-2/5) asks for >= 1.33e8; 1.5e8 is expected to give ~4.8 % R.
@@ -166,15 +166,11 @@ def main():
     txt, N, _ = case_text("Sand pile, 3-D periodic slice, SMALL (R = 2 mm; CI-sized)", R, D, E, W,
                           [f"SMALL: R = 2 mm; W_pp = 0.3 (R / 1 mm)^2 = {W:.3g} J/m^2 keeps the granular Bond number (pull-off /",
                            f"weight ~ W / (rho g R^2)) of the R = 1 mm grains; E = {E:.3g} Pa keeps the undamped head-on overlap of two",
-                           f"spheres (m = {m:.4g} kg) at 5 % R at {V_IMPACT:g} m/s (make_chamber.py fast_youngs_modulus).",
+                           f"spheres (m = {m:.4g} kg) at 5 % R at {V_IMPACT:g} m/s (sandshot_tools.py fast_youngs_modulus).",
                            "at_rest: 2 mm/s r.m.s. (m v^2 / 2 per sphere), translational only (no twisting resistance: see the fast case)."],
                           slice_h=0.015, thermo_every=10000, overlap_every=200, energy=0.5 * m * 0.002 ** 2, bin_width=0.004)
     written.append(("sand_pile_3d_small.yaml", txt, N))
-    os.makedirs(OUT, exist_ok=True)
-    for fname, txt, N in written:
-        with open(os.path.join(OUT, fname), "w") as f:
-            f.write(txt)
-        print(f"wrote cases/sand_pile/{fname}: {N} spheres")
+    return write_cases([(f"cases/sand_pile/{fname}", txt, f": {N} spheres") for fname, txt, N in written], a.check)
 
 
 if __name__ == "__main__":

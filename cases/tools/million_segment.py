@@ -32,10 +32,7 @@ import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from make_chamber import geometry  # noqa: E402
+from sandshot_tools import ROOT, check, default_bin, geometry
 
 
 def prefill_positions(g, R, depth, fill_top, gap=-1e-10, spacing_factor=1.0 - 1e-7):
@@ -136,7 +133,7 @@ def main():
     ap.add_argument("--ranks-first", type=int, default=2)
     ap.add_argument("--ranks-restart", type=int, default=1)
     ap.add_argument("--steps", type=int, nargs=2, default=[600, 600])
-    ap.add_argument("--bin", default=os.environ.get("SANDSHOT_BIN", os.path.join(ROOT, "build/release/sandshot")))
+    ap.add_argument("--bin", default=default_bin())
     ap.add_argument("--prepare-only", action="store_true")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
@@ -160,8 +157,7 @@ def main():
           f"{az * 1e3:.4f} mm, nearest {nearest / R:.4f} R), depth {depth * 1e3:g} mm", flush=True)
     if a.prepare_only:
         return 0
-    check = subprocess.run([a.bin, "check", case], capture_output=True, text=True)
-    dt = float(re.search(r"; dt = ([0-9.eE+-]+) s", check.stdout + check.stderr).group(1))
+    dt = check(case, a.bin).dt
     env_mpi = ["mpirun", "--allow-run-as-root", "--oversubscribe"]
     runs = os.path.join(a.out, "run")
     end1 = a.steps[0] * dt * (1 + 1e-9)

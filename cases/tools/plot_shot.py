@@ -22,8 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from plot_snapshot import draw_case  # noqa: E402
+from sandshot_tools import draw_case  # noqa: E402
 
 MEASURED_T8 = {"2.0bar": 0.74, "2.5bar": 0.65, "3.0bar": 0.64}
 

@@ -20,44 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
-
-def draw_case(ax, case_file, labels):
-    """Walls (black) and probe regions (red boxes) of a case, in the x-y plane."""
-    import yaml
-    with open(case_file) as f:
-        c = yaml.safe_load(f)
-    lo, hi = c["domain"]["lo"], c["domain"]["hi"]
-    for w in c.get("walls", []) or []:
-        t = w.get("type")
-        if t == "polyline":
-            pts = np.array(w["points"], dtype=float)
-            if w.get("closed"):
-                pts = np.vstack([pts, pts[:1]])
-            ax.plot(pts[:, 0], pts[:, 1], "k-", lw=1.5)
-        elif t == "polygon":
-            pts = np.array(w["vertices"], dtype=float)
-            pts = np.vstack([pts, pts[:1]])
-            ax.plot(pts[:, 0], pts[:, 1], "k-", lw=1.0)
-        elif t == "box":
-            (x0, y0), (x1, y1) = w["lo"][:2], w["hi"][:2]
-            ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", lw=1.5)
-        elif t == "plane":
-            p, n = np.array(w["point"][:2], float), np.array(w["normal"][:2], float)
-            d = np.array([-n[1], n[0]])
-            span = max(hi[0] - lo[0], hi[1] - lo[1])
-            q = np.array([p - span * d, p + span * d])
-            ax.plot(q[:, 0], q[:, 1], "k-", lw=1.5)
-    for name, r in ((c.get("probes") or {}).get("regions") or {}).items():
-        (x0, y0), (x1, y1) = r["lo"][:2], r["hi"][:2]
-        ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "-", color="tab:red", lw=0.8)
-        if labels:
-            ax.text(0.5 * (x0 + x1), 0.5 * (y0 + y1), name, color="tab:red", fontsize=6, ha="center", va="center")
-    for s in c.get("sources", []) or []:
-        if "from" in s and "to" in s:
-            ax.plot([s["from"][0], s["to"][0]], [s["from"][1], s["to"][1]], "-", color="tab:green", lw=2,
-                    label=f"source {s.get('name', '')}")
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
+from sandshot_tools import draw_case  # noqa: E402
 
 
 def main():

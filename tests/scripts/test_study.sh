@@ -15,7 +15,9 @@ fail() { echo "FAIL: $*"; status=1; }
 
 # The READMEs call the tools by path (`cases/tools/study.py run ...`): each must be executable (study.py and
 # carry.py once were not: "Permission denied").
+# sandshot_tools.py is the module they share, imported, not run.
 for tool in "$src"/cases/tools/*.py; do
+  [ "${tool##*/}" = sandshot_tools.py ] && continue
   [ -x "$tool" ] || fail "${tool#"$src"/} is not executable"
 done
 "$study" list >/dev/null 2>&1 || fail "study.py list, called by its path, failed"
