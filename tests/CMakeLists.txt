@@ -1,6 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Each test executable links the modules it includes (src/CMakeLists.txt; their lower floors come along).
+
 # Tier 1: unit tests (laws, geometry, config; no MPI ranks beyond 1).
 add_executable(sandshot_unit_tests
   unit/test_restitution_map.cpp
@@ -17,7 +19,7 @@ add_executable(sandshot_unit_tests
   unit/test_filling_probes.cpp
   unit/test_effects.cpp
 )
-target_link_libraries(sandshot_unit_tests PRIVATE sandshot_lib GTest::gtest GTest::gtest_main)
+target_link_libraries(sandshot_unit_tests PRIVATE sandshot_diagnose sandshot_cases sandshot_effects sandshot_engine GTest::gtest GTest::gtest_main)
 sandshot_set_warnings(sandshot_unit_tests)
 target_compile_definitions(sandshot_unit_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(sandshot_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
@@ -29,7 +31,7 @@ add_executable(sandshot_source_tests
   unit/test_sources.cpp
   unit/test_sieve.cpp
 )
-target_link_libraries(sandshot_source_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_source_tests PRIVATE sandshot_cases sandshot_engine GTest::gtest)
 target_include_directories(sandshot_source_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_source_tests)
 target_compile_definitions(sandshot_source_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -54,6 +56,15 @@ set_tests_properties(layering PROPERTIES LABELS unit)
 set_tests_properties(layering_detects PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION "upward.cpp:3: core includes engine/.*direct_mpi.cpp:2: MPI_Allreduce in module engine.*sideways.hpp:2: contact includes geometry/.*same floor.*\n3 files, 3 layering violations")
 
+# The links of the Markdown documents (relative links and backticked repository paths) resolve
+# (tests/scripts/check_doc_links.py); doc_links_detects runs it on a fixture with one broken link of each kind.
+add_test(NAME doc_links COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_doc_links.py ${PROJECT_SOURCE_DIR})
+add_test(NAME doc_links_detects COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_doc_links.py
+         ${CMAKE_CURRENT_SOURCE_DIR}/scripts/doc_links_fixture)
+set_tests_properties(doc_links PROPERTIES LABELS unit)
+set_tests_properties(doc_links_detects PROPERTIES LABELS unit
+  PASS_REGULAR_EXPRESSION "docs/README.md:3: link to missing.md: no such file\ndocs/README.md:3: `cases/no_such_tool.py`: no such file in the repository\n3 links checked, 2 broken")
+
 # Tier 3: physics against analytic solutions and published reference numbers (tests/physics).
 add_executable(sandshot_physics_tests
   support/mpi_gtest_main.cpp
@@ -66,7 +77,7 @@ add_executable(sandshot_physics_tests
   physics/test_darcy.cpp
   physics/test_contact_network.cpp
 )
-target_link_libraries(sandshot_physics_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_physics_tests PRIVATE sandshot_diagnose sandshot_cases sandshot_effects sandshot_engine GTest::gtest)
 target_include_directories(sandshot_physics_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_physics_tests)
 target_compile_definitions(sandshot_physics_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -96,7 +107,7 @@ add_executable(sandshot_mpi_tests
   mpi/test_mpi_filling.cpp
   mpi/test_mpi_contact_network.cpp
 )
-target_link_libraries(sandshot_mpi_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_mpi_tests PRIVATE sandshot_cases sandshot_engine sandshot_parallel GTest::gtest)
 target_include_directories(sandshot_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support ${CMAKE_CURRENT_SOURCE_DIR}/mpi)
 sandshot_set_warnings(sandshot_mpi_tests)
 foreach(np 1 2 3 4)
@@ -117,7 +128,9 @@ add_executable(sandshot_checkpoint_tests
   support/mpi_gtest_main.cpp
   checkpoint/test_checkpoint.cpp
 )
-target_link_libraries(sandshot_checkpoint_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_checkpoint_tests PRIVATE sandshot_engine sandshot_io ${HDF5_C_LIBRARIES} GTest::gtest)
+# The tests open the files with HDF5 themselves.
+target_include_directories(sandshot_checkpoint_tests SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_include_directories(sandshot_checkpoint_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_checkpoint_tests)
 target_compile_definitions(sandshot_checkpoint_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -186,7 +199,7 @@ add_executable(sandshot_cases_tests
   cases/test_filling.cpp
   cases/test_progress.cpp
 )
-target_link_libraries(sandshot_cases_tests PRIVATE sandshot_lib GTest::gtest)
+target_link_libraries(sandshot_cases_tests PRIVATE sandshot_driver sandshot_cases sandshot_engine sandshot_io GTest::gtest)
 target_include_directories(sandshot_cases_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 sandshot_set_warnings(sandshot_cases_tests)
 target_compile_definitions(sandshot_cases_tests PRIVATE SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -227,6 +240,13 @@ add_test(NAME study_tool COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_s
                  ${CMAKE_CURRENT_BINARY_DIR}/study_tool)
 set_tests_properties(study_tool PROPERTIES LABELS unit TIMEOUT 120
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+
+# The generated case files are what their generators write now (cases/tools/make_chamber.py and
+# make_pile3d.py with --check: nothing written, status 1 naming each file that differs); the chamber's 3-D
+# time steps come from `sandshot check` of this build.
+add_test(NAME case_generators
+         COMMAND bash -c "/usr/bin/python3 ${PROJECT_SOURCE_DIR}/cases/tools/make_chamber.py --check --bin $<TARGET_FILE:sandshot> && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/cases/tools/make_pile3d.py --check")
+set_tests_properties(case_generators PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "${_ckpt_env}")
 
 # The small DISAMATIC chamber (cases/disamatic/chamber_2d_mini.yaml) on 2 ranks: geometry, particle
 # accounting, the order of t1..t8, and the filling times against the stored ensemble reference.
