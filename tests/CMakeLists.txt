@@ -15,6 +15,7 @@ add_executable(sandshot_unit_tests
   unit/test_diagnose_stats.cpp
   unit/test_filling_probes.cpp
   unit/test_effects.cpp
+  unit/test_json.cpp
 )
 target_link_libraries(sandshot_unit_tests PRIVATE sandshot_lib GTest::gtest GTest::gtest_main)
 sandshot_set_warnings(sandshot_unit_tests)

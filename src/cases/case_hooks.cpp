@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 namespace sandshot::cases {
 
@@ -64,56 +63,26 @@ double StandardCaseHooks::estimated_end_time(const engine::Simulation& sim) cons
   return std::isfinite(t) ? std::max(t + after_event_.delay, detected) : t;
 }
 
-std::string StandardCaseHooks::observables_json(const engine::Simulation& sim) {
-  std::ostringstream s;
-  bool first = true;
-  const auto sep = [&] {
-    if (!first) s << ",\n";
-    first = false;
-  };
-  for (const auto& src : sources_) {
-    sep();
-    s << json_scalar("injected_" + src->config().name, static_cast<double>(src->injected()), "1");
-  }
+io::Json StandardCaseHooks::observables_json(const engine::Simulation& sim) {
+  io::Json j = io::Json::object();
+  for (const auto& src : sources_) j["injected_" + src->config().name] = count_observable(src->injected());
   for (const auto& src : slots_) {
     const std::string& name = src->config().name;
-    sep();
-    s << json_scalar("injected_" + name, static_cast<double>(src->injected()), "1");
-    sep();
-    s << json_scalar("inlet_expected_" + name, src->expected(sim.time()), "1");  // integral of n_dot
-    sep();
-    s << json_scalar("inlet_deficit_" + name, static_cast<double>(src->deficit()), "1");
-    sep();
-    s << json_scalar("inlet_short_rows_" + name, static_cast<double>(src->short_rows()), "1");
-    if (src->held_layers() > 0) {
-      sep();
-      s << json_scalar("inlet_early_releases_" + name, static_cast<double>(src->early_releases()), "1");
-    }
+    j["injected_" + name] = count_observable(src->injected());
+    j["inlet_expected_" + name] = scalar_observable(src->expected(sim.time()), "1");  // integral of n_dot
+    j["inlet_deficit_" + name] = count_observable(src->deficit());
+    j["inlet_short_rows_" + name] = count_observable(static_cast<std::size_t>(src->short_rows()));
+    if (src->held_layers() > 0)
+      j["inlet_early_releases_" + name] = count_observable(static_cast<std::size_t>(src->early_releases()));
   }
-  if (!sources_.empty() || !slots_.empty()) {
-    sep();
-    s << json_scalar("particles_injected", static_cast<double>(injected()), "1");
-  }
-  if (pile_) {
-    sep();
-    s << pile_->json(sim);  // collective
-  }
-  if (filling_) {
-    const std::string f = filling_->json();
-    if (!f.empty()) {
-      sep();
-      s << f;
-    }
-  }
+  if (!sources_.empty() || !slots_.empty()) j["particles_injected"] = count_observable(injected());
+  if (pile_) j.update(pile_->json(sim));  // collective
+  if (filling_) j.update(filling_->json());
   const double n = static_cast<double>(sim.global_count());
   const double ke = sim.kinetic_energy();  // collective
-  sep();
-  s << json_scalar("kinetic_energy_per_particle", n > 0 ? ke / n : 0.0, "J");
-  if (at_rest_) {
-    sep();
-    s << json_scalar("at_rest_time", at_rest_->reached_at(), "s");
-  }
-  return s.str();
+  j["kinetic_energy_per_particle"] = scalar_observable(n > 0 ? ke / n : 0.0, "J");
+  if (at_rest_) j["at_rest_time"] = scalar_observable(at_rest_->reached_at(), "s");
+  return j;
 }
 
 std::unique_ptr<CaseHooks> make_case_hooks(const io::CaseConfig& config) {

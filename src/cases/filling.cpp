@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <sstream>
 
 namespace sandshot::cases {
 
@@ -290,32 +289,30 @@ void FillingProbe::evaluate(engine::Simulation& sim) {
   }
 }
 
-std::string FillingProbe::json() const {
-  std::vector<std::string> parts;
+io::Json FillingProbe::json() const {
+  io::Json j = io::Json::object();
   for (const auto& e : c_.filling.events) {
-    parts.push_back(json_scalar(e.name, fired_at(e.name), "s"));
-    parts.push_back(json_scalar(e.name + "_robust", fired_at(e.name + "_robust"), "s"));
+    j[e.name] = scalar_observable(fired_at(e.name), "s");
+    j[e.name + "_robust"] = scalar_observable(fired_at(e.name + "_robust"), "s");
   }
   if (c_.filling.enabled)
     for (std::size_t r = 0; r < c_.regions.size(); ++r)
-      parts.push_back(json_series("fill_" + c_.regions[r].name, times_, fill_[r], "1"));
+      j["fill_" + c_.regions[r].name] = series_observable(times_, fill_[r], "1");
   if (!gas_pressure_.empty() && gas_pressure_.size() == times_.size())
-    parts.push_back(json_series("gas_inlet_pressure", times_, gas_pressure_, "Pa"));
+    j["gas_inlet_pressure"] = series_observable(times_, gas_pressure_, "Pa");
   const FrontGrid g(c_.flow_front);
   for (std::size_t k = 0; k < fronts_.size(); ++k) {
     const std::string name = "front_" + c_.flow_front.at[k].label;
     if (front_time_[k] >= 0) {
-      parts.push_back(json_profile(name, fronts_[k].x, fronts_[k].height, "m"));
+      j[name] = profile_observable(fronts_[k].x, fronts_[k].height, "m");
     } else {
       std::vector<double> x;
       for (std::size_t b = 0; b < g.bins; ++b) x.push_back(0.5 * (g.bin_lo(b) + g.bin_hi(b)));
-      parts.push_back(json_profile(name, x, std::vector<double>(g.bins, kNaN), "m"));
+      j[name] = profile_observable(x, std::vector<double>(g.bins, kNaN), "m");
     }
-    parts.push_back(json_scalar(name + "_time", front_time(k), "s"));
+    j[name + "_time"] = scalar_observable(front_time(k), "s");
   }
-  std::string s;
-  for (std::size_t i = 0; i < parts.size(); ++i) s += (i ? ",\n" : "") + parts[i];
-  return s;
+  return j;
 }
 
 }  // namespace sandshot::cases

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
-#include <sstream>
 
 namespace sandshot::cases {
 
@@ -12,35 +10,26 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }
 
-std::string json_number(double v, int significant_digits) {
-  if (!std::isfinite(v)) return "null";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.*g", significant_digits, v);
-  return buf;
+namespace {
+io::Json numbers(const std::vector<double>& v) {
+  io::Json a = io::Json::array();
+  for (double x : v) a.push_back(io::json_number(x));
+  return a;
+}
+}  // namespace
+
+io::Json scalar_observable(double value, const std::string& unit) {
+  return {{"value", io::json_number(value)}, {"unit", unit}, {"std", nullptr}};
 }
 
-std::string json_scalar(const std::string& name, double value, const std::string& unit) {
-  return "  \"" + name + "\": {\"value\": " + json_number(value) + ", \"unit\": \"" + unit + "\", \"std\": null}";
+io::Json count_observable(std::size_t n) { return {{"value", n}, {"unit", "1"}, {"std", nullptr}}; }
+
+io::Json profile_observable(const std::vector<double>& x, const std::vector<double>& value, const std::string& unit) {
+  return {{"x", numbers(x)}, {"value", numbers(value)}, {"unit", unit}, {"std", nullptr}};
 }
 
-std::string json_profile(const std::string& name, const std::vector<double>& x, const std::vector<double>& value,
-                         const std::string& unit) {
-  std::string s = "  \"" + name + "\": {\"x\": [";
-  for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + json_number(x[i]);
-  s += "], \"value\": [";
-  for (std::size_t i = 0; i < value.size(); ++i) s += (i ? ", " : "") + json_number(value[i]);
-  s += "], \"unit\": \"" + unit + "\", \"std\": null}";
-  return s;
-}
-
-std::string json_series(const std::string& name, const std::vector<double>& t, const std::vector<double>& value,
-                        const std::string& unit) {
-  std::string s = "  \"" + name + "\": {\"t\": [";
-  for (std::size_t i = 0; i < t.size(); ++i) s += (i ? ", " : "") + json_number(t[i]);
-  s += "], \"value\": [";
-  for (std::size_t i = 0; i < value.size(); ++i) s += (i ? ", " : "") + json_number(value[i]);
-  s += "], \"unit\": \"" + unit + "\", \"std\": null}";
-  return s;
+io::Json series_observable(const std::vector<double>& t, const std::vector<double>& value, const std::string& unit) {
+  return {{"t", numbers(t)}, {"value", numbers(value)}, {"unit", unit}, {"std", nullptr}};
 }
 
 PileMeasure measure_pile(const std::vector<engine::ParticleState>& all, const io::PileProbeConfig& c) {
@@ -103,23 +92,25 @@ void PileProbe::attach(engine::Simulation& sim) {
   });
 }
 
-std::string PileProbe::json(const engine::Simulation& sim) const {
+io::Json PileProbe::json(const engine::Simulation& sim) const {
   const PileMeasure m = measure(sim);
-  std::ostringstream s;
-  s << json_scalar("h_p", m.h_p, "m") << ",\n"
-    << json_profile("pile_profile", m.profile_x, m.profile, "m") << ",\n"
-    << json_scalar("pile_bin_width", c_.bin_width, "m") << ",\n"
-    << json_scalar("mass_in_box", m.mass_in_box, "kg") << ",\n"
-    << json_scalar("mass_outside", m.mass_outside, "kg") << ",\n"
-    << json_scalar("mass_above_box", m.mass_above_box, "kg") << ",\n"
-    << json_scalar("pile_arched", m.arched ? 1.0 : 0.0, "1") << ",\n"
-    << json_scalar("pile_hung_up", m.hung_up ? 1.0 : 0.0, "1") << ",\n"
-    << json_scalar("particles_in_box", static_cast<double>(m.particles_in_box), "1") << ",\n"
-    << json_scalar("particles_outside", static_cast<double>(m.particles_outside), "1") << ",\n"
-    << json_scalar("particles_removed", static_cast<double>(sim.removed()), "1");
-  if (c_.overlap_every > 0)
-    s << ",\n" << json_scalar("max_overlap_ratio", max_overlap_, "1") << ",\n" << json_scalar("max_overlap_time", max_overlap_time_, "s");
-  return s.str();
+  io::Json j;
+  j["h_p"] = scalar_observable(m.h_p, "m");
+  j["pile_profile"] = profile_observable(m.profile_x, m.profile, "m");
+  j["pile_bin_width"] = scalar_observable(c_.bin_width, "m");
+  j["mass_in_box"] = scalar_observable(m.mass_in_box, "kg");
+  j["mass_outside"] = scalar_observable(m.mass_outside, "kg");
+  j["mass_above_box"] = scalar_observable(m.mass_above_box, "kg");
+  j["pile_arched"] = count_observable(m.arched ? 1 : 0);
+  j["pile_hung_up"] = count_observable(m.hung_up ? 1 : 0);
+  j["particles_in_box"] = count_observable(m.particles_in_box);
+  j["particles_outside"] = count_observable(m.particles_outside);
+  j["particles_removed"] = count_observable(sim.removed());
+  if (c_.overlap_every > 0) {
+    j["max_overlap_ratio"] = scalar_observable(max_overlap_, "1");
+    j["max_overlap_time"] = scalar_observable(max_overlap_time_, "s");
+  }
+  return j;
 }
 
 void AtRest::attach(engine::Simulation& sim) {

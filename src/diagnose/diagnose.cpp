@@ -1,6 +1,5 @@
 #include "study.hpp"
 
-#include <sandshot/cases/probes.hpp>
 #include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/engine/run.hpp>
 #include <sandshot/io/config.hpp>
@@ -567,8 +566,11 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   if (o.repeats < 1) throw std::runtime_error("--repeats must be at least 1");
   if (o.seed_bases < 1 || o.max_seed_bases < o.seed_bases)
     throw std::runtime_error("--seed-bases must be at least 1 and --max-seed-bases at least --seed-bases");
-  if (!(std::isfinite(o.alpha) && o.alpha > 0 && o.alpha < 1))
-    throw std::runtime_error("--alpha must be a significance level in (0, 1), got " + cases::json_number(o.alpha, 6));
+  if (!(std::isfinite(o.alpha) && o.alpha > 0 && o.alpha < 1)) {
+    std::ostringstream got;
+    got << o.alpha;
+    throw std::runtime_error("--alpha must be a significance level in (0, 1), got " + got.str());
+  }
   if (o.refine < 0 || o.pairs < 0) throw std::runtime_error("--refine and --pairs must be >= 0");
   // A discrete entry's baseline must be the base model: each of its assignments must repeat the value the
   // case (with --set) already has; a key the case leaves at its default is taken as the default.

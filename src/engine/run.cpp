@@ -2,6 +2,7 @@
 #include <sandshot/cases/probes.hpp>
 #include <sandshot/engine/run.hpp>
 #include <sandshot/io/checkpoint.hpp>
+#include <sandshot/io/json.hpp>
 #include <sandshot/io/particle_io.hpp>
 #include <sandshot/io/run_folder.hpp>
 #include <sandshot/io/snapshot.hpp>
@@ -375,19 +376,19 @@ RunSummary run_case(const io::CaseConfig& config, const RunOptions& options, MPI
   const std::string partial_path = options.out_dir + "/observables_partial.json";
   if (!summary.interrupted && out.final_state)
     io::write_particles_h5(options.out_dir + "/final.h5", sim.particles(), sim.time(), sim.step_count(), config.text, comm);
-  const double ke = sim.kinetic_energy();
-  const std::string case_json = case_hooks->observables_json(sim);
-  // Rank 0 writes; a failure (a full disk) is every rank's error. Non-finite numbers are JSON null.
+  io::Json obs;
+  obs["particles"] = cases::count_observable(summary.particles);
+  obs["lost"] = cases::count_observable(summary.lost);
+  obs["kinetic_energy"] = cases::scalar_observable(sim.kinetic_energy(), "J");  // collective
+  obs["time"] = cases::scalar_observable(sim.time(), "s");
+  obs.update(case_hooks->observables_json(sim));  // collective
+  // Rank 0 writes; a failure (a full disk) is every rank's error.
   parallel::on_root(comm, [&] {
     const std::string path = summary.interrupted ? partial_path : options.out_dir + "/observables.json";
-    std::ofstream obs(path);
-    obs << "{\n  \"particles\": {\"value\": " << summary.particles << ", \"unit\": \"1\", \"std\": null},\n"
-        << "  \"lost\": {\"value\": " << summary.lost << ", \"unit\": \"1\", \"std\": null},\n"
-        << "  \"kinetic_energy\": {\"value\": " << cases::json_number(ke) << ", \"unit\": \"J\", \"std\": null},\n"
-        << "  \"time\": {\"value\": " << cases::json_number(sim.time()) << ", \"unit\": \"s\", \"std\": null}"
-        << (case_json.empty() ? "" : ",\n" + case_json) << "\n}\n";
-    obs.close();
-    if (!obs) throw std::runtime_error(path + ": cannot write (" + std::strerror(errno) + ")");
+    std::ofstream file(path);
+    file << io::json_text(obs);
+    file.close();
+    if (!file) throw std::runtime_error(path + ": cannot write (" + std::strerror(errno) + ")");
     if (!summary.interrupted) std::remove(partial_path.c_str());  // superseded by the finished run's
   });
   return summary;

@@ -8,6 +8,7 @@
 #include <sandshot/io/config.hpp>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <mpi.h>
 
 #include <cmath>
@@ -113,13 +114,10 @@ TEST(FillingCase, ThreeDimensionalRegionSpansTheDomainDepth) {
   EXPECT_TRUE(std::isnan(f->fired_at("t_slot")));
 }
 
-double json_value(const std::string& json, const std::string& name) {
-  const std::string key = "\"" + name + "\": {\"value\": ";
-  const auto at = json.find(key);
-  if (at == std::string::npos) return -1;
-  const std::string rest = json.substr(at + key.size(), 30);
-  if (rest.rfind("null", 0) == 0) return std::nan("");
-  return std::stod(rest);
+// A scalar of observables.json; null (an event that never fired) is NaN.
+double json_value(const nlohmann::json& obs, const std::string& name) {
+  const auto& v = obs.at(name).at("value");
+  return v.is_null() ? std::nan("") : v.get<double>();
 }
 
 TEST(FillingCase, StopAfterEventWritesObservables) {
@@ -137,20 +135,22 @@ TEST(FillingCase, StopAfterEventWritesObservables) {
   EXPECT_NEAR(static_cast<double>(summary.steps), static_cast<double>(expected), 1.0);
   if (rank == 0) {
     std::ifstream in(opt.out_dir + "/observables.json");
-    const std::string json((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto json = nlohmann::json::parse(in);
     const double t_cav = json_value(json, "t_cav");
     EXPECT_GE(t_cav, ta - 1e-12);
     EXPECT_LT(t_cav, ta + kDt + 1e-12);
     EXPECT_NEAR(json_value(json, "time"), t_cav + 0.02, kDt + 1e-12);
     EXPECT_TRUE(std::isnan(json_value(json, "t_cav_robust"))) << json;
-    EXPECT_NE(json.find("\"fill_cavity\": {\"t\": [0, "), std::string::npos) << json;
-    EXPECT_NE(json.find("\"fill_slot\": {\"t\": ["), std::string::npos) << json;
-    EXPECT_NE(json.find("\"front_t_cav\": {\"x\": [0.01, "), std::string::npos) << json;
-    EXPECT_NE(json.find("\"front_0.05\": {\"x\": ["), std::string::npos) << json;
+    EXPECT_EQ(json.at("fill_cavity").at("t").at(0).get<double>(), 0.0) << json;
+    EXPECT_EQ(json.at("fill_cavity").at("t").size(), json.at("fill_cavity").at("value").size()) << json;
+    EXPECT_EQ(json.at("fill_cavity").at("unit"), "1");
+    EXPECT_TRUE(json.at("fill_cavity").at("std").is_null());
+    EXPECT_FALSE(json.at("fill_slot").at("t").empty()) << json;
+    EXPECT_NEAR(json.at("front_t_cav").at("x").at(0).get<double>(), 0.01, 1e-15) << json;
+    EXPECT_FALSE(json.at("front_0.05").at("x").empty()) << json;
     EXPECT_NEAR(json_value(json, "front_t_cav_time"), t_cav, 1e-15);
     // t_slot (y = 0.21) comes after the stop: unfired, null.
     EXPECT_TRUE(std::isnan(json_value(json, "t_slot"))) << json;
-    EXPECT_NE(json.find("\"unit\": \"1\", \"std\": null}"), std::string::npos);
   }
   MPI_Barrier(MPI_COMM_WORLD);
   if (rank == 0) std::filesystem::remove_all(opt.out_dir);

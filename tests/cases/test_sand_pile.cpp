@@ -395,13 +395,13 @@ TEST(SandPileCase, SmallPileFillsOpensAndComesToRest) {
   EXPECT_EQ(hooks.pile()->max_overlap_ratio(), own_max_overlap);
   EXPECT_GT(own_max_overlap, 0.0);
   EXPECT_EQ(hooks.pile()->max_overlap_time(), own_max_overlap_time);
-  const std::string json = hooks.observables_json(sim);
-  EXPECT_NE(json.find("\"h_p\": {\"value\": "), std::string::npos);
-  EXPECT_NE(json.find("\"pile_profile\": {\"x\": ["), std::string::npos);
-  EXPECT_NE(json.find("\"max_overlap_time\": {\"value\": "), std::string::npos);
+  const io::Json json = hooks.observables_json(sim);
+  EXPECT_EQ(json.at("h_p").at("value").get<double>(), m.h_p);
+  EXPECT_EQ(json.at("pile_profile").at("x").size(), m.profile_x.size());
+  EXPECT_EQ(json.at("max_overlap_time").at("value").get<double>(), own_max_overlap_time);
   // Everything left the hopper: no hang-up.
   EXPECT_FALSE(m.hung_up);
-  EXPECT_NE(json.find("\"pile_hung_up\": {\"value\": 0,"), std::string::npos);
+  EXPECT_EQ(json.at("pile_hung_up").at("value"), 0);
 }
 
 // A hung-up pile: with particle-wall cohesion at 1 J/m^2 about 4 % of the sand stays stuck in the hopper
@@ -419,7 +419,7 @@ TEST(SandPileCase, HungUpPileIsFlagged) {
   EXPECT_TRUE(m.hung_up);
   EXPECT_FALSE(m.arched);
   EXPECT_GT(m.h_p, 0.0);
-  EXPECT_NE(hooks.observables_json(sim).find("\"pile_hung_up\": {\"value\": 1,"), std::string::npos);
+  EXPECT_EQ(hooks.observables_json(sim).at("pile_hung_up").at("value"), 1);
 }
 
 }  // namespace

@@ -142,9 +142,9 @@ TEST(SlotSource, InjectedFollowsIntegralOfRateAtHighSpeed) {
   EXPECT_LE(src.deficit(), 8u);
   EXPECT_LT(worst_overlap, 1e-3);  // placed into free points only
   EXPECT_EQ(sim.global_count() + sim.lost(), src.injected());
-  const std::string obs = hooks.observables_json(sim);
-  EXPECT_NE(obs.find("\"inlet_deficit_shot\""), std::string::npos) << obs;
-  EXPECT_NE(obs.find("\"injected_shot\""), std::string::npos) << obs;
+  const io::Json obs = hooks.observables_json(sim);
+  EXPECT_EQ(obs.at("inlet_deficit_shot").at("value"), src.deficit()) << obs;
+  EXPECT_EQ(obs.at("injected_shot").at("value"), src.injected()) << obs;
 }
 
 // At the paper's hexagonal packing fraction the stream is at the lattice's capacity: rows of 16 R

@@ -3,6 +3,7 @@
 // measure the paper's observables (pile height and profile, filling times, flow fronts, fill
 // fractions). run_case() attaches them, and writes their observables to observables.json.
 #include <sandshot/engine/simulation.hpp>
+#include <sandshot/io/json.hpp>
 
 #include <limits>
 #include <memory>
@@ -21,9 +22,9 @@ class CaseHooks {
   // (the progress line's ETA uses it); NaN where it cannot (no rule, or one not predictable yet). Not
   // collective: it reads state that is the same on every rank.
   virtual double estimated_end_time(const engine::Simulation& sim) const { (void)sim; return std::numeric_limits<double>::quiet_NaN(); }
-  // Append this case's observables as JSON members ("name": {...}, ...) without braces; rank 0 only
-  // writes, but the call is collective.
-  virtual std::string observables_json(const engine::Simulation& sim) = 0;
+  // This case's members of observables.json (an object, "name": {...}); rank 0 only writes, but the
+  // call is collective.
+  virtual io::Json observables_json(const engine::Simulation& sim) = 0;
 };
 
 // The hooks for a case's `sources:`/`probes:` keys; never null (a case without them gets empty hooks).

@@ -12,6 +12,7 @@
 // made in 2^-52 fixed point (integers), so the reduction gives the same bits for any rank count.
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/io/config.hpp>
+#include <sandshot/io/json.hpp>
 
 #include <string>
 #include <vector>
@@ -57,8 +58,8 @@ class FillingProbe {
   // Front profiles per flow_front.at entry (config order): captured time (NaN if not yet) and heights.
   double front_time(std::size_t k) const;
   const FrontProfile& front(std::size_t k) const { return fronts_[k]; }
-  // JSON members (no braces) for observables.json; not collective.
-  std::string json() const;
+  // Its members of observables.json; not collective.
+  io::Json json() const;
 
  private:
   void evaluate(engine::Simulation& sim);  // collective

@@ -10,6 +10,7 @@
 //                centre y in [floor, count_top]; null where a bin holds none
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/io/config.hpp>
+#include <sandshot/io/json.hpp>
 
 #include <limits>
 #include <string>
@@ -44,8 +45,8 @@ class PileProbe {
   PileMeasure measure(const engine::Simulation& sim) const { return measure_pile(sim.gather(), c_); }  // collective
   double max_overlap_ratio() const { return max_overlap_; }
   double max_overlap_time() const { return max_overlap_time_; }  // s, when that maximum was sampled (NaN before)
-  // JSON members (no braces) for observables.json; collective.
-  std::string json(const engine::Simulation& sim) const;
+  // Its members of observables.json; collective.
+  io::Json json(const engine::Simulation& sim) const;
   const io::PileProbeConfig& config() const { return c_; }
 
  private:
@@ -76,14 +77,11 @@ class AtRest {
   double last_e_ = -1;
 };
 
-// observables.json members (DESIGN.md): scalars {"value", "unit", "std": null}, profiles {"x", "value", ...},
-// time series {"t", "value", ...}; NaN is written as null.
-std::string json_number(double v, int significant_digits = 17);  // non-finite -> null
-std::string json_scalar(const std::string& name, double value, const std::string& unit);
-std::string json_profile(const std::string& name, const std::vector<double>& x, const std::vector<double>& value,
-                         const std::string& unit);
-// A time series: {"t": [...], "value": [...], "unit", "std": null}.
-std::string json_series(const std::string& name, const std::vector<double>& t, const std::vector<double>& value,
-                        const std::string& unit);
+// The values of observables.json members (DESIGN.md): scalars {"value", "unit", "std": null}, profiles
+// {"x", "value", ...}, time series {"t", "value", ...}; NaN is written as null.
+io::Json scalar_observable(double value, const std::string& unit);
+io::Json count_observable(std::size_t n);  // a count: an integer value, unit "1"
+io::Json profile_observable(const std::vector<double>& x, const std::vector<double>& value, const std::string& unit);
+io::Json series_observable(const std::vector<double>& t, const std::vector<double>& value, const std::string& unit);
 
 }  // namespace sandshot::cases

@@ -20,7 +20,7 @@ class StandardCaseHooks final : public CaseHooks {
   // after_event on a filling event: its (estimated) fire time plus the delay, or its detection if later;
   // NaN for at_rest (not predictable) and without a stop rule.
   double estimated_end_time(const engine::Simulation& sim) const override;
-  std::string observables_json(const engine::Simulation& sim) override;
+  io::Json observables_json(const engine::Simulation& sim) override;
 
   const std::vector<std::unique_ptr<LineSource>>& sources() const { return sources_; }   // `type: line`
   const std::vector<std::unique_ptr<SlotSource>>& slots() const { return slots_; }      // `type: slot`
