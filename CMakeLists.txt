@@ -24,6 +24,7 @@ find_package(METIS REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: the JSON writer (io/json.hpp)
+find_package(Boost 1.74 REQUIRED)  # Debian libboost-math-dev (header-only): the distributions of diagnose/stats.cpp
 find_package(hwy REQUIRED)  # Google Highway (Debian libhwy-dev): the SIMD contact kernel, dispatched at run time
 
 include(SandshotWarnings)
@@ -74,7 +75,7 @@ add_library(sandshot_lib
 )
 target_include_directories(sandshot_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(sandshot_lib SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(sandshot_lib PUBLIC MPI::MPI_CXX Eigen3::Eigen yaml-cpp METIS::METIS fmt::fmt nlohmann_json::nlohmann_json ${HDF5_C_LIBRARIES})
+target_link_libraries(sandshot_lib PUBLIC MPI::MPI_CXX Eigen3::Eigen yaml-cpp METIS::METIS fmt::fmt nlohmann_json::nlohmann_json Boost::headers ${HDF5_C_LIBRARIES})
 target_compile_definitions(sandshot_lib PUBLIC SANDSHOT_VERSION="${PROJECT_VERSION}" ${HDF5_DEFINITIONS})
 # diagnose renders its plots with cases/tools/plot_diagnosis.py from the source tree.
 set_source_files_properties(src/diagnose/diagnose.cpp PROPERTIES COMPILE_DEFINITIONS SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,10 @@
 #include <sandshot/diagnose/stats.hpp>
 
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/special_functions/beta.hpp>
+#include <boost/math/special_functions/erf.hpp>
+#include <boost/math/special_functions/gamma.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -8,36 +13,11 @@
 namespace sandshot::diagnose {
 
 namespace {
-// Regularised upper incomplete gamma Q(a, x) (series below a + 1, Lentz continued fraction above).
-double gamma_q(double a, double x) {
-  if (x <= 0) return 1.0;
-  const double gln = std::lgamma(a);
-  if (x < a + 1) {
-    double sum = 1.0 / a, term = sum, ap = a;
-    for (int n = 0; n < 2000; ++n) {
-      ap += 1;
-      term *= x / ap;
-      sum += term;
-      if (std::abs(term) < std::abs(sum) * 1e-15) break;
-    }
-    return std::max(0.0, 1.0 - sum * std::exp(-x + a * std::log(x) - gln));
-  }
-  const double tiny = 1e-300;
-  double b = x + 1 - a, c = 1 / tiny, d = 1 / b, h = d;
-  for (int i = 1; i < 2000; ++i) {
-    const double an = -i * (i - a);
-    b += 2;
-    d = an * d + b;
-    if (std::abs(d) < tiny) d = tiny;
-    c = b + an / c;
-    if (std::abs(c) < tiny) c = tiny;
-    d = 1 / d;
-    const double del = d * c;
-    h *= del;
-    if (std::abs(del - 1) < 1e-15) break;
-  }
-  return std::exp(-x + a * std::log(x) - gln) * h;
-}
+// Boost.Math reports a domain error (a NaN argument) as a NaN result instead of an exception: the
+// diagnosis reads NaN as "not measured".
+using Policy = boost::math::policies::policy<boost::math::policies::domain_error<boost::math::policies::ignore_error>,
+                                             boost::math::policies::overflow_error<boost::math::policies::ignore_error>,
+                                             boost::math::policies::evaluation_error<boost::math::policies::ignore_error>>;
 
 double log_beta(double a, double b) { return std::lgamma(a) + std::lgamma(b) - std::lgamma(a + b); }
 
@@ -48,56 +28,26 @@ double beta_binomial_log_pmf(int k, int r, double a, double b) {
 
 double chi2_survival(double chi2, double dof) {
   if (!(dof > 0)) return 1.0;
-  return gamma_q(0.5 * dof, 0.5 * chi2);
+  if (std::isnan(chi2)) return chi2;
+  if (chi2 <= 0) return 1.0;
+  if (std::isinf(chi2)) return 0.0;
+  return boost::math::gamma_q(0.5 * dof, 0.5 * chi2, Policy());  // the regularised upper incomplete gamma
 }
 
 double chi2_critical(double alpha, double dof) {
-  if (!(dof > 0)) return 0.0;
-  double lo = 0, hi = std::max(10.0, 10.0 * dof);
-  while (chi2_survival(hi, dof) > alpha) hi *= 2;
-  for (int k = 0; k < 200 && hi - lo > 1e-12 * hi; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (chi2_survival(mid, dof) > alpha ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
+  if (std::isnan(alpha)) return alpha;
+  if (!(dof > 0) || alpha >= 1) return 0.0;
+  if (!(alpha > 0)) return std::numeric_limits<double>::infinity();
+  return boost::math::quantile(boost::math::complement(boost::math::chi_squared_distribution<double, Policy>(dof), alpha));
 }
 
 namespace {
-// Continued fraction of the regularised incomplete beta function (modified Lentz).
-double beta_cf(double a, double b, double x) {
-  const double tiny = 1e-300;
-  double c = 1, d = 1 - (a + b) * x / (a + 1);
-  if (std::abs(d) < tiny) d = tiny;
-  d = 1 / d;
-  double h = d;
-  for (int m = 1; m < 1000; ++m) {
-    const double m2 = 2.0 * m;
-    double aa = m * (b - m) * x / ((a + m2 - 1) * (a + m2));
-    d = 1 + aa * d;
-    if (std::abs(d) < tiny) d = tiny;
-    c = 1 + aa / c;
-    if (std::abs(c) < tiny) c = tiny;
-    d = 1 / d;
-    h *= d * c;
-    aa = -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1));
-    d = 1 + aa * d;
-    if (std::abs(d) < tiny) d = tiny;
-    c = 1 + aa / c;
-    if (std::abs(c) < tiny) c = tiny;
-    d = 1 / d;
-    const double del = d * c;
-    h *= del;
-    if (std::abs(del - 1) < 1e-15) break;
-  }
-  return h;
-}
-// I_x(a, b).
+// I_x(a, b), the regularised incomplete beta function.
 double incomplete_beta(double a, double b, double x) {
+  if (std::isnan(x)) return x;
   if (x <= 0) return 0;
   if (x >= 1) return 1;
-  const double front = std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) + a * std::log(x) + b * std::log(1 - x));
-  if (x < (a + 1) / (a + b + 2)) return front * beta_cf(a, b, x) / a;
-  return 1 - front * beta_cf(b, a, 1 - x) / b;
+  return boost::math::ibeta(a, b, x, Policy());
 }
 }  // namespace
 
@@ -124,31 +74,7 @@ double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 double normal_quantile(double p) {
   if (!(p > 0)) return -std::numeric_limits<double>::infinity();
   if (!(p < 1)) return std::numeric_limits<double>::infinity();
-  // Acklam's rational approximation, then two Newton steps on erfc (full double precision).
-  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
-                             1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
-  static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
-                             6.680131188771972e+01,  -1.328068155288572e+01};
-  static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                             -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
-  static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00, 3.754408661907416e+00};
-  double x;
-  if (p < 0.02425) {
-    const double q = std::sqrt(-2 * std::log(p));
-    x = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
-  } else if (p > 1 - 0.02425) {
-    const double q = std::sqrt(-2 * std::log(1 - p));
-    x = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
-  } else {
-    const double q = p - 0.5, r = q * q;
-    x = (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
-        (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
-  }
-  for (int k = 0; k < 2; ++k) {
-    const double e = normal_cdf(x) - p;
-    x -= e * std::sqrt(2 * M_PI) * std::exp(0.5 * x * x);
-  }
-  return x;
+  return -std::sqrt(2.0) * boost::math::erfc_inv(2 * p, Policy());
 }
 
 double count_probability(double k_model, double n_model) { return (k_model + 0.5) / (n_model + 1.0); }

@@ -1,6 +1,7 @@
 #pragma once
 // Distributions the diagnosis needs (pure functions, unit-tested against tables): the chi-square and its
-// noncentral form, the normal, and the beta-binomial predictive of a count.
+// noncentral form, the normal, and the beta-binomial predictive of a count. The special functions (the
+// regularised incomplete gamma and beta functions, the inverse complementary error function) are Boost.Math's.
 namespace sandshot::diagnose {
 
 // Upper tail of the chi-square distribution with `dof` degrees of freedom: P(X >= chi2). `dof` may be
