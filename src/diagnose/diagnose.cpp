@@ -23,6 +23,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -534,23 +535,10 @@ void observe(const ObserveOptions& o, MPI_Comm comm) {
   parallel::barrier(comm);
 }
 
-std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
-  const int rank = comm_rank(comm);
-  const auto t_start = std::chrono::steady_clock::now();
-  if (o.case_files.empty()) throw std::runtime_error("--case: at least one case file");
-  if (o.observed_files.empty()) throw std::runtime_error("--observed: at least one observations file");
-  std::vector<Observations> files;
-  for (const auto& f : o.observed_files) files.push_back(load_observations(f));
-  const auto find_observation = [&](const std::string& name) {
-    for (const auto& f : files)
-      if (f.find(name)) return true;
-    return false;
-  };
-  std::string observed_list;
-  for (const auto& f : o.observed_files) observed_list += (observed_list.empty() ? "" : ", ") + f;
-  std::string catalogue_file = o.catalogue_file;
-  if (catalogue_file.empty()) catalogue_file = (fs::path(o.case_files[0]).parent_path() / "effects.yaml").string();
-  const Catalogue cat = load_catalogue(catalogue_file);
+namespace {
+
+// The catalogue entries to try: --effects, or every entry of the catalogue.
+std::vector<const EffectSpec*> selected_effects(const Catalogue& cat, const DiagnoseOptions& o, const std::string& catalogue_file) {
   std::vector<const EffectSpec*> effects;
   if (o.effects.empty())
     for (const auto& e : cat.effects) effects.push_back(&e);
@@ -559,8 +547,11 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     if (!e) throw std::runtime_error("--effects: '" + name + "' is not in " + catalogue_file);
     effects.push_back(e);
   }
-  for (const auto& name : o.calibration)
-    if (!find_observation(name)) throw std::runtime_error("--calibration: '" + name + "' is not an observation of " + observed_list);
+  return effects;
+}
+
+// The design's sizes and the test's level are usable (each error names its option).
+void check_design_options(const DiagnoseOptions& o) {
   if (o.ensemble < 2) throw std::runtime_error("--ensemble must be at least 2 (the noise needs two runs)");
   if (o.design < 2) throw std::runtime_error("--design must be at least 2 (with 'off', a quadratic needs three values)");
   if (o.repeats < 1) throw std::runtime_error("--repeats must be at least 1");
@@ -572,8 +563,32 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
     throw std::runtime_error("--alpha must be a significance level in (0, 1), got " + got.str());
   }
   if (o.refine < 0 || o.pairs < 0) throw std::runtime_error("--refine and --pairs must be >= 0");
-  // A discrete entry's baseline must be the base model: each of its assignments must repeat the value the
-  // case (with --set) already has; a key the case leaves at its default is taken as the default.
+}
+
+// The node at a dotted key path (a.0.b) of a resolved case, or an empty optional where the case does not
+// set it.
+std::optional<YAML::Node> node_at(const YAML::Node& root, const std::string& dotted) {
+  YAML::Node n;
+  n.reset(root);  // reset, not =: operator= on a yaml-cpp node writes into the node it refers to
+  std::stringstream ss(dotted);
+  for (std::string part; std::getline(ss, part, '.');) {
+    if (!n || !(n.IsMap() || n.IsSequence())) return std::nullopt;
+    YAML::Node next;
+    if (n.IsSequence()) {
+      if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos || std::stoul(part) >= n.size()) return std::nullopt;
+      next = n[std::stoul(part)];
+    } else {
+      if (!n[part]) return std::nullopt;
+      next = n[part];
+    }
+    n.reset(next);
+  }
+  return n;
+}
+
+// A discrete entry's baseline must be the base model: each of its assignments must repeat the value the
+// case (with --set) already has; a key the case leaves at its default is taken as the default.
+void check_discrete_baselines(const std::vector<const EffectSpec*>& effects, const DiagnoseOptions& o, const std::string& catalogue_file) {
   for (const auto* e : effects) {
     if (!e->discrete()) continue;
     const auto& base_sets = std::find_if(e->choices.begin(), e->choices.end(), [&](const auto& v) { return v.first == e->baseline_choice; })->second;
@@ -581,58 +596,21 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
       const YAML::Node plain = YAML::Load(io::load_case(c, overrides_of(o.sets)).text);
       for (const auto& a : base_sets) {
         const auto ov = io::parse_override(a);
-        std::vector<std::string> path;
-        std::stringstream ss(ov.path);
-        for (std::string part; std::getline(ss, part, '.');) path.push_back(part);
-        YAML::Node n;
-        n.reset(plain);  // reset, not =: operator= on a yaml-cpp node writes into the node it refers to
-        bool present = true;
-        for (const auto& part : path) {
-          if (!n || !(n.IsMap() || n.IsSequence())) {
-            present = false;
-            break;
-          }
-          YAML::Node next;
-          if (n.IsSequence()) {
-            if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos || std::stoul(part) >= n.size()) {
-              present = false;
-              break;
-            }
-            next = n[std::stoul(part)];
-          } else {
-            if (!n[part]) {
-              present = false;
-              break;
-            }
-            next = n[part];
-          }
-          n.reset(next);
-        }
-        if (present && YAML::Dump(n) != YAML::Dump(YAML::Load(ov.value)))
+        const auto n = node_at(plain, ov.path);
+        if (n && YAML::Dump(*n) != YAML::Dump(YAML::Load(ov.value)))
           throw std::runtime_error(catalogue_file + ": effects." + e->name + ".baseline: the variant '" + e->baseline_choice + "' changes " + c +
-                                   " (" + ov.path + " is " + YAML::Dump(n) + " there; the baseline must be the base model's setting)");
+                                   " (" + ov.path + " is " + YAML::Dump(*n) + " there; the baseline must be the base model's setting)");
       }
     }
   }
-  StudySetup setup = make_setup(o, cat, files, comm);
-  setup.catalogue_file = catalogue_file;
-  setup.effects = effects;
-  if (rank == 0) fs::create_directories(o.out_dir);
-  parallel::barrier(comm);
-  {
-    std::string keys;
-    for (std::size_t c = 0; c < o.case_files.size(); ++c) {
-      keys += (c ? "; " : "") + fs::path(o.case_files[c]).filename().string() + ":";
-      for (const auto& k : setup.seed_keys[c]) keys += " " + k;
-    }
-    say(comm, std::to_string(setup.comps.size()) + " observed components from " + observed_list + "; " + std::to_string(effects.size()) +
-                  " catalogue entries; " + std::to_string(setup.conditions.size()) + " condition(s); seed keys " + keys);
-  }
+}
 
-  // Repeats with independent seed bases: at least --seed-bases, more while they disagree.
+// The repeats with independent seed bases: at least --seed-bases, more (up to --max-seed-bases) while
+// they disagree.
+std::vector<RepeatResult> run_repeats(const StudySetup& setup, Agreement& agreement, MPI_Comm comm) {
+  const DiagnoseOptions& o = setup.options;
   std::vector<RepeatResult> repeats;
   std::vector<Verdict> verdicts;
-  Agreement agreement;
   for (int r = 0; r < o.max_seed_bases; ++r) {
     if (r >= o.seed_bases && agreement.agreed) break;
     repeats.push_back(run_repeat(setup, r, comm));
@@ -644,17 +622,58 @@ std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
   }
   say(comm, "verdict: " + agreement.kind + (agreement.effect.empty() ? "" : " (" + agreement.effect + ")") + "; " +
                 std::to_string(agreement.agreeing) + " of " + std::to_string(agreement.repeats) + " repeats agree");
+  return repeats;
+}
+
+// The plots of the report (rank 0; cases/tools/plot_diagnosis.py of the source tree, where there is one).
+void render_plots(const DiagnoseOptions& o) {
+#ifdef SANDSHOT_SOURCE_DIR
+  const std::string script = std::string(SANDSHOT_SOURCE_DIR) + "/cases/tools/plot_diagnosis.py";
+  if (fs::exists(script) && run_program({"/usr/bin/python3", script, o.out_dir}, o.out_dir + "/plot.log") != 0)
+    std::fprintf(stderr, "[diagnose] plots failed (see %s/plot.log); diagnosis.json and report.md are complete\n", o.out_dir.c_str());
+#else
+  (void)o;
+#endif
+}
+
+}  // namespace
+
+std::string diagnose(const DiagnoseOptions& o, MPI_Comm comm) {
+  const auto t_start = std::chrono::steady_clock::now();
+  if (o.case_files.empty()) throw std::runtime_error("--case: at least one case file");
+  if (o.observed_files.empty()) throw std::runtime_error("--observed: at least one observations file");
+  std::vector<Observations> files;
+  for (const auto& f : o.observed_files) files.push_back(load_observations(f));
+  std::string observed_list;
+  for (const auto& f : o.observed_files) observed_list += (observed_list.empty() ? "" : ", ") + f;
+  const std::string catalogue_file =
+      o.catalogue_file.empty() ? (fs::path(o.case_files[0]).parent_path() / "effects.yaml").string() : o.catalogue_file;
+  const Catalogue cat = load_catalogue(catalogue_file);
+  const std::vector<const EffectSpec*> effects = selected_effects(cat, o, catalogue_file);
+  for (const auto& name : o.calibration)
+    if (std::none_of(files.begin(), files.end(), [&](const Observations& f) { return f.find(name) != nullptr; }))
+      throw std::runtime_error("--calibration: '" + name + "' is not an observation of " + observed_list);
+  check_design_options(o);
+  check_discrete_baselines(effects, o, catalogue_file);
+
+  StudySetup setup = make_setup(o, cat, files, comm);
+  setup.catalogue_file = catalogue_file;
+  setup.effects = effects;
+  if (comm_rank(comm) == 0) fs::create_directories(o.out_dir);
+  parallel::barrier(comm);
+  std::string keys;
+  for (std::size_t c = 0; c < o.case_files.size(); ++c) {
+    keys += (c ? "; " : "") + fs::path(o.case_files[c]).filename().string() + ":";
+    for (const auto& k : setup.seed_keys[c]) keys += " " + k;
+  }
+  say(comm, std::to_string(setup.comps.size()) + " observed components from " + observed_list + "; " + std::to_string(effects.size()) +
+                " catalogue entries; " + std::to_string(setup.conditions.size()) + " condition(s); seed keys " + keys);
+
+  Agreement agreement;
+  const std::vector<RepeatResult> repeats = run_repeats(setup, agreement, comm);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   write_report(setup, repeats, agreement, wall);
-  if (rank == 0) {
-#ifdef SANDSHOT_SOURCE_DIR
-    const std::string script = std::string(SANDSHOT_SOURCE_DIR) + "/cases/tools/plot_diagnosis.py";
-    if (fs::exists(script)) {
-      if (run_program({"/usr/bin/python3", script, o.out_dir}, o.out_dir + "/plot.log") != 0)
-        std::fprintf(stderr, "[diagnose] plots failed (see %s/plot.log); diagnosis.json and report.md are complete\n", o.out_dir.c_str());
-    }
-#endif
-  }
+  if (comm_rank(comm) == 0) render_plots(o);
   parallel::barrier(comm);
   return agreement.kind;
 }
