@@ -18,3 +18,10 @@ sandshot_set_warnings(bench_comm)
 # Each benchmark also runs as a tiny smoke test (label bench); ignored when the tests are not built.
 add_test(NAME bench_contact_smoke COMMAND bench_contact --benchmark_min_time=0.01)
 set_tests_properties(bench_contact_smoke PROPERTIES LABELS bench TIMEOUT 120)
+
+# The CO-6 stick regime of Chung & Ooi (2011) against the digitized values: a report (bench/README.md), built
+# from the impacts of tests/physics/test_chung_ooi.cpp.
+add_executable(chung_ooi_stick chung_ooi_stick.cpp)
+target_link_libraries(chung_ooi_stick PRIVATE sandshot_lib)
+target_include_directories(chung_ooi_stick PRIVATE ${PROJECT_SOURCE_DIR}/tests/physics ${PROJECT_SOURCE_DIR}/tests/support)
+sandshot_set_warnings(chung_ooi_stick)

@@ -495,10 +495,33 @@ TEST(CrossRank, Write) {
   }
   MPI_Barrier(MPI_COMM_WORLD);
   const auto ref = uninterrupted(cfg);
-  run_with_checkpoint(cfg, dir + "/checkpoints", nullptr);
+  std::vector<Row> with_checkpoint;
+  const std::string path = run_with_checkpoint(cfg, dir + "/checkpoints", &with_checkpoint);
+  // Writing the checkpoint leaves the run as it is (deterministic mode: bit for bit), and the file is
+  // the complete state of step kN with this rank count, the newest of its folder.
+  ASSERT_FALSE(ref.empty());  // the same on every rank (gathered)
+  EXPECT_EQ(mismatches(with_checkpoint, ref), 0u);
+  const auto info = io::verify_checkpoint(path, MPI_COMM_WORLD);
+  EXPECT_EQ(info.step, kN);
+  EXPECT_EQ(info.particles, ref.size());
+  EXPECT_EQ(info.ranks, n_ranks());
+  EXPECT_EQ(io::latest_checkpoint(dir + "/checkpoints", cfg, MPI_COMM_WORLD), path);
+  // Rank 0 writes the reference; no ASSERT here, which would leave the other ranks waiting at the barrier.
   if (my_rank() == 0) {
-    std::ofstream f(dir + "/reference.bin", std::ios::binary);
-    for (const auto& r : ref) f.write(reinterpret_cast<const char*>(r.data()), static_cast<std::streamsize>(r.size() * 8));
+    {
+      std::ofstream f(dir + "/reference.bin", std::ios::binary);
+      for (const auto& r : ref) f.write(reinterpret_cast<const char*>(r.data()), static_cast<std::streamsize>(r.size() * 8));
+      EXPECT_TRUE(f.good()) << dir << "/reference.bin";
+    }
+    // Read stands on this file: it holds every row, whole.
+    std::ifstream in(dir + "/reference.bin", std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t row_bytes = ref[0].size() * 8;
+    EXPECT_EQ(bytes.size(), ref.size() * row_bytes);
+    if (bytes.size() == ref.size() * row_bytes) {
+      EXPECT_EQ(std::memcmp(bytes.data(), ref[0].data(), row_bytes), 0);
+      EXPECT_EQ(std::memcmp(bytes.data() + bytes.size() - row_bytes, ref.back().data(), row_bytes), 0);
+    }
   }
   MPI_Barrier(MPI_COMM_WORLD);
 }

@@ -2,6 +2,7 @@
 // reference values of shared/data/chung_ooi_2011.md (cited below as "C&O CO-n"). Every impact
 // runs with dt = (elastic Hertz contact time at the impact speed) / 200, no gravity, and a "rigid"
 // wall material (E = 1e9 x the particle's, so the wall compliance changes E* by 1e-9 relative).
+#include "chung_ooi_impacts.hpp"
 #include "sim_helpers.hpp"
 
 #include <sandshot/contact/hertz_mindlin.hpp>
@@ -25,175 +26,9 @@ using sandshot::Vec3;
 using sandshot::engine::ParticleState;
 using sandshot::engine::Simulation;
 using sandshot::testing::make_sim;
+using namespace sandshot::testing::chung_ooi;
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
-
-std::string num(double x) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", x);
-  return buf;
-}
-std::string vec(const Vec3& v) { return "[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + "]"; }
-
-struct Mat {
-  const char* name;
-  double e, nu, rho;
-};
-// C&O materials (sections as cited per test).
-const Mat kGlass{"glass", 48e9, 0.20, 2800};
-const Mat kLimestone{"limestone", 20e9, 0.25, 2500};
-const Mat kAlCO2{"al_alloy", 70e9, 0.30, 2699};
-const Mat kMg{"mg_alloy", 40e9, 0.35, 1800};
-const Mat kAlOxide{"al_oxide", 380e9, 0.23, 4000};
-const Mat kCastIron{"cast_iron", 100e9, 0.25, 7000};
-const Mat kAlAlloy{"al_alloy", 70e9, 0.33, 2700};
-const Mat kSteel{"steel", 208e9, 0.30, 7850};
-const Mat kPolyethylene{"polyethylene", 1e9, 0.40, 1400};
-const Mat kNylon{"nylon", 2.5e9, 0.40, 1000};
-const Mat kCopper{"copper", 120e9, 0.35, 8900};
-
-double sphere_mass(const Mat& m, double r) { return 4.0 / 3.0 * kPi * m.rho * r * r * r; }
-double e_star_rigid(const Mat& m) { return m.e / (1 - m.nu * m.nu); }
-double e_star_pair(const Mat& m) { return m.e / (2 * (1 - m.nu * m.nu)); }
-// Hertz closed forms (C&O CO-1): d_max = (15 M v^2 / (16 E sqrt R))^(2/5), t_c = 2.94326 d_max / v.
-double hertz_dmax(double es, double rs, double ms, double v) {
-  return std::pow(15 * ms * v * v / (16 * es * std::sqrt(rs)), 0.4);
-}
-double hertz_tc(double es, double rs, double ms, double v) { return 2.94326 * hertz_dmax(es, rs, ms, v) / v; }
-
-struct Inter {
-  double restitution = 1.0, friction = 0.0;
-  bool tangential_damping = true;
-};
-
-std::string material_line(const Mat& m, const char* name = nullptr) {
-  return std::string("  ") + (name ? name : m.name) + ": {youngs_modulus: " + num(m.e) + ", poisson_ratio: " + num(m.nu) +
-         ", density: " + num(m.rho) + "}\n";
-}
-std::string inter_line(const char* a, const char* b, const Inter& in0) {
-  const Inter& in = in0;
-  return std::string("  - {materials: [") + a + ", " + b + "], restitution: " + num(in.restitution) +
-         ", friction: " + num(in.friction) + ", tangential_damping: " + (in.tangential_damping ? "true" : "false") + "}\n";
-}
-
-struct Options {  // default: the engine's default law (limit_force repulsive, tension clipped, damping exact)
-  std::string limit_force = "repulsive";
-  std::string tension = "clipped";
-  std::string damping = "exact";
-};
-
-// A sphere of material m and radius r hitting a rigid wall at y = 0 (normal +y) with velocity v and
-// spin omega (set after construction). wall_yaml: the wall's YAML entry with material "rigid".
-struct WallImpact {
-  Mat m;
-  double r;
-  Vec3 x, v, omega = Vec3::Zero();
-  Inter inter;
-  Options opt;
-  double dt;
-  std::string wall_yaml;
-};
-
-std::string wall_impact_yaml(const WallImpact& c) {
-  Mat rigid{"rigid", c.m.e * 1e9, 0.3, 7800};
-  const double l = 20 * c.r + 2 * std::abs(c.x[0]) + 2 * std::abs(c.x[2]);
-  return "dimension: 3\n"
-         "domain: {lo: " + vec({-l, -4 * c.r, -l}) + ", hi: " + vec({l, c.x[1] + 4 * c.r, l}) + "}\n"
-         "time: {steps: 1, dt: " + num(c.dt) + ", max_impact_speed: " + num(c.v.norm()) + ", force_dt: true}\n"
-         "gravity: [0, 0, 0]\n"
-         "contact: {limit_force: " + c.opt.limit_force + ", tension: " + c.opt.tension + ", damping: " + c.opt.damping + "}\n"
-         "materials:\n" + material_line(c.m) + material_line(rigid) +
-         "interactions:\n" + inter_line(c.m.name, c.m.name, c.inter) + inter_line(c.m.name, "rigid", c.inter) +
-         "walls:\n" + c.wall_yaml +
-         "particles:\n  - {type: list, material: " + c.m.name + ", radius: " + num(c.r) + ", positions: [" + vec(c.x) +
-         "], velocities: [" + vec(c.v) + "]}\n";
-}
-
-std::size_t local_index(const Simulation& sim, sandshot::GlobalId id) {
-  const auto& p = sim.particles();
-  for (std::size_t i = 0; i < p.n_local; ++i)
-    if (p.gid[i] == id) return i;
-  ADD_FAILURE() << "particle " << id << " not found";
-  return 0;
-}
-
-struct ImpactResult {
-  double d_max = 0, f_max = 0;
-  double t_in = std::numeric_limits<double>::quiet_NaN(), t_out = std::numeric_limits<double>::quiet_NaN();
-  double hertz_rel = 0;  // worst |F - K d^1.5| / (K d^1.5) during contact (when k_hertz > 0)
-  // Normal impulse J = sum F_n dt and its overlap moment M = sum delta F_n dt (velocity Verlet applies exactly
-  // dt sum F_k): the contact-point lever arm R - c delta (c = 1 at a wall, 1/2 for a pair of one material)
-  // turns the rigid-body spin change mu R J / I into mu (R J - c M) / I in gross sliding.
-  double impulse = 0, overlap_moment = 0;
-  bool separated = false;
-  std::vector<ParticleState> after;
-  std::vector<std::vector<double>> trace;  // per step: x, v of every particle (for mesh/plane comparisons)
-  double t_c() const { return t_out - t_in; }
-};
-
-// Steps until the contact measured by overlap() has opened and closed again.
-ImpactResult run_impact(Simulation& sim, const std::function<double(Simulation&)>& overlap,
-                        const std::function<double(Simulation&)>& normal_force, double k_hertz, long max_steps,
-                        bool keep_trace = false) {
-  ImpactResult r;
-  double prev = overlap(sim);
-  const double dt = sim.dt();
-  for (long s = 0; s < max_steps; ++s) {
-    sim.step();
-    const double o = overlap(sim);
-    const double t = sim.time();
-    if (o > 0 && prev <= 0) r.t_in = t - dt + dt * (-prev) / (o - prev);
-    if (o > 0) {
-      r.d_max = std::max(r.d_max, o);
-      const double f = normal_force(sim);
-      r.f_max = std::max(r.f_max, f);
-      r.impulse += f * dt;
-      r.overlap_moment += o * f * dt;
-      if (k_hertz > 0) r.hertz_rel = std::max(r.hertz_rel, std::abs(f - k_hertz * std::pow(o, 1.5)) / (k_hertz * std::pow(o, 1.5)));
-    }
-    if (keep_trace) {
-      std::vector<double> row;
-      const auto& p = sim.particles();
-      for (std::size_t i = 0; i < p.n_local; ++i)
-        for (int k = 0; k < 3; ++k) {
-          row.push_back(p.x[i][k]);
-          row.push_back(p.v[i][k]);
-        }
-      r.trace.push_back(row);
-    }
-    if (o <= 0 && prev > 0) {
-      r.t_out = t - dt + dt * prev / (prev - o);
-      r.separated = true;
-      break;
-    }
-    prev = o;
-  }
-  r.after = sim.gather();
-  return r;
-}
-
-ImpactResult run_wall_impact(const WallImpact& c, double k_hertz = 0, bool keep_trace = false) {
-  auto sim = make_sim(wall_impact_yaml(c));
-  sim.particles().omega[local_index(sim, 0)] = c.omega;
-  const double r = c.r;
-  return run_impact(
-      sim, [r](Simulation& s) { return r - s.particles().x[0][1]; },
-      [](Simulation& s) { return s.particles().force[0][1]; }, k_hertz, 2000000, keep_trace);
-}
-
-std::string plane_wall() { return "  - {type: plane, point: [0, 0, 0], normal: [0, 1, 0], material: rigid}\n"; }
-
-// A standard oblique impact onto the plane at y = 0: start 3 steps above contact.
-WallImpact oblique(const Mat& m, double r, double vn, double vt, double omega_z, const Inter& in, const Options& opt,
-                   double steps_per_contact = 200) {
-  WallImpact c{m, r, {}, {vt, -vn, 0}, {0, 0, omega_z}, in, opt, 0, plane_wall()};
-  c.dt = hertz_tc(e_star_rigid(m), r, sphere_mass(m, r), vn) / steps_per_contact;
-  c.x = Vec3(0, r + 3 * c.dt * vn, 0);
-  return c;
-}
 
 // ---------------------------------------------------------------------------------------------
 // CO-1: two identical spheres, elastic, v_rel = 20 m/s.
@@ -619,28 +454,13 @@ TEST(ChungOoi5, PolyethyleneSlidingAndMicroSlip) {
 // CO-6: spinning sphere (R = 0.1 m, V_n = 0.2 m/s, centre V_t = 0, R w0 = V_n tan theta), mu 0.4, e 0.5.
 namespace {
 
-struct Co6 {
-  double beta_t, vt, w, tan_recoil;
-  double impulse = 0, overlap_moment = 0;  // J = sum F_n dt, M = sum delta F_n dt (see ImpactResult)
-};
-
-Co6 co6_run(const Mat& m, double w0, const Options& opt, bool tangential_damping = false) {
-  const double r = 0.1, vn = 0.2;
-  // omega_z = +w0 makes the contact point move in +x at R w0 (contact point velocity = v + omega x (-R n)).
-  const auto c = oblique(m, r, vn, 0, w0, Inter{0.5, 0.4, tangential_damping}, opt);
-  const auto res = run_wall_impact(c);
-  EXPECT_TRUE(res.separated);
-  const auto& s = res.after[0];
-  const double vct = s.v[0] + r * s.omega[2];
-  return {-vct / (r * w0), s.v[0], s.omega[2], vct / s.v[1], res.impulse, res.overlap_moment};
-}
-
 // gate_from_theta: the closed forms are gated from this incidence on (printed for all).
 void check_co6(const Mat& m, const Options& opt, bool tangential_damping, double gate_from_theta) {
   for (double theta : {65.0, 70.0, 75.0, 80.0, 85.0}) {
     const double w0 = 0.2 * std::tan(theta * kDeg) / 0.1;
     const double chi = 4.2 / w0;
     const auto o = co6_run(m, w0, opt, tangential_damping);
+    EXPECT_TRUE(o.separated) << theta;
     std::printf("[CO-6 %s limit %s td=%d] w0 %.3f chi %.3f: beta_t %.5f (ref %.5f)  V_t' %.5f (ref -0.12)  w' %.4f (ref %.4f)  "
                 "tan(recoil) %.4f (ref %.4f)\n",
                 m.name, opt.limit_force.c_str(), tangential_damping, w0, chi, o.beta_t, chi - 1, o.vt, o.w, w0 - 3.0, o.tan_recoil,
@@ -681,22 +501,9 @@ TEST(ChungOoi6, GrossSlidingDefaultLaw) {
   check_co6(kAlAlloy, net_limit(), true, 65.0);
 }
 
-TEST(ChungOoi6, StickRegionReport) {
-  // C&O CO-6 digitized stick beta_t (+-0.05); reported, not gated (the brief gates the sliding regime).
-  const double chis[] = {1.19, 1.45, 2.09, 2.99, 4.52, 7.82, 24.0};
-  const double al[] = {0.097, 0.119, 0.058, -0.050, -0.140, -0.208, -0.342};
-  const double ny[] = {0.093, 0.119, 0.095, 0.007, -0.120, -0.118, -0.116};
-  for (const char* lf : {"repulsive", "hertz"}) {
-    Options opt;
-    opt.limit_force = lf;
-    for (int k = 0; k < 7; ++k) {
-      const double w0 = 4.2 / chis[k];
-      for (bool td : {true, false})
-        std::printf("[CO-6 stick limit=%s td=%d] chi %.2f: Al beta_t %.4f (ref %.3f)  nylon beta_t %.4f (ref %.3f)\n", lf, td,
-                    chis[k], co6_run(kAlAlloy, w0, opt, td).beta_t, al[k], co6_run(kNylon, w0, opt, td).beta_t, ny[k]);
-    }
-  }
-}
+// The stick regime of CO-6 (chi > 1) has the digitized C&O values only, which this law's tangential spring does
+// not follow at large chi (beta_t -0.04 against -0.34 for the Al alloy at chi = 24): no gate; the report tool
+// bench/chung_ooi_stick prints the table and the deviations (bench/README.md).
 
 // ---------------------------------------------------------------------------------------------
 // CO-7: two identical spheres (R = 0.1 m), head-on at +-0.2 m/s along x, spin about y.
@@ -856,12 +663,11 @@ Co6 co8_run(const Mat& m, double w0, const Options& opt, bool tangential_damping
         return p.force[0].dot((p.x[0] - p.x[1]).normalized());
       },
       0, 1000000);
-  EXPECT_TRUE(res.separated);
   const auto& s1 = res.after[0];
   const auto& s2 = res.after[1];
   // Contact-point tangential velocity of 1 relative to 2 (contact at -R1 y from 1, +R2 y from 2).
   const double vct = (s1.v[0] + r1 * s1.omega[2]) - (s2.v[0] - r2 * s2.omega[2]);
-  return {-vct / (r1 * w0), s1.v[0], s1.omega[2], vct / (s1.v[1] - s2.v[1]), res.impulse, res.overlap_moment};
+  return {-vct / (r1 * w0), s1.v[0], s1.omega[2], vct / (s1.v[1] - s2.v[1]), res.impulse, res.overlap_moment, res.separated};
 }
 
 
@@ -872,13 +678,17 @@ Co6 co8_run(const Mat& m, double w0, const Options& opt, bool tangential_damping
 // in w' by mu (M_6 - M_8 / 2) / I (aluminium: delta_max = 49 um vs 67 um on R = 0.1 m), which is what failed
 // the old 1e-4 gate on the raw w'. Gated: (1) each run obeys the lever-arm identity to 1e-9 of w0; (2) with
 // the arm term removed (w' - mu c M / I, the rigid-arm spin) and for the arm-free V_t' and J, CO-8 equals
-// CO-6 within 1e-4 (beta_t of the rigid-arm spin absolute).
-void check_co8(const Mat& m, const Options& opt, bool td, bool gate) {
+// CO-6 within 1e-4 (beta_t of the rigid-arm spin absolute), and (3) CO-8 meets the CO-6 closed forms of gross
+// sliding within C&O's 1 % (beta_t +-0.005). `spin`: compare the rigid-arm spin w' itself (true) or the spin
+// change w0 - w' that the friction impulse makes (false, where w' is small against the remainder).
+enum class Co8Spin { value, change };
+void check_co8(const Mat& m, const Options& opt, bool td, bool gate, Co8Spin spin = Co8Spin::value) {
   const double r = 0.1, mu = 0.4, inertia = 0.4 * sphere_mass(m, r) * r * r;
   for (double theta : {65.0, 75.0, 85.0}) {
     const double w0 = 0.2 * std::tan(theta * kDeg) / 0.1;
     const auto a = co6_run(m, w0, opt, td);
     const auto b = co8_run(m, w0, opt, td);
+    EXPECT_TRUE(a.separated && b.separated) << theta;
     const double wa = a.w - mu * a.overlap_moment / inertia, wb = b.w - 0.5 * mu * b.overlap_moment / inertia;  // rigid arm
     const double ba = -(a.vt + r * wa) / (r * w0), bb = -(b.vt + r * wb) / (r * w0);
     std::printf("[CO-8 %s limit %s td=%d] w0 %.3f: beta_t %.6f (CO-6 %.6f)  V_t' %.7f (CO-6 %.7f)  w' %.6f (CO-6 %.6f, rel diff "
@@ -890,8 +700,13 @@ void check_co8(const Mat& m, const Options& opt, bool td, bool gate) {
     EXPECT_NEAR(b.w, w0 - mu * (r * b.impulse - 0.5 * b.overlap_moment) / inertia, 1e-9 * w0) << theta;
     EXPECT_NEAR(bb, ba, 1e-4) << theta;
     EXPECT_NEAR(b.vt / a.vt, 1.0, 1e-4) << theta;
-    EXPECT_NEAR(wb / wa, 1.0, 1e-4) << theta;
+    if (spin == Co8Spin::value) EXPECT_NEAR(wb / wa, 1.0, 1e-4) << theta;
+    else EXPECT_NEAR((w0 - wb) / (w0 - wa), 1.0, 1e-4) << theta;
     EXPECT_NEAR(b.impulse / a.impulse, 1.0, 1e-4) << theta;
+    const double chi = 4.2 / w0;
+    EXPECT_NEAR(b.beta_t, chi - 1, 0.005) << theta;
+    EXPECT_NEAR(b.vt / -0.12, 1.0, 0.01) << theta;
+    EXPECT_NEAR(b.w / (w0 - 3.0), 1.0, 0.01) << theta;
   }
 }
 
@@ -901,6 +716,7 @@ TEST(ChungOoi8, GrossSlidingEqualsCo6AluminiumAlloy) {
   check_co8(kAlAlloy, Options{}, true, true);  // default law
   check_co8(kAlAlloy, net_limit(), false, false);  // no dashpot: not sliding at every step, reported only
 }
-// Nylon (E = 2.5 GPa) overlaps 4x deeper than the Al alloy, so the rigid-arm correction's own O(delta/R)^2
-// remainder reaches 1.2e-4 of w': reported, not gated (the Al alloy run gates the same relations).
-TEST(ChungOoi8, GrossSlidingEqualsCo6NylonReport) { check_co8(kNylon, Options{}, true, false); }
+// Nylon (E = 2.5 GPa) overlaps 4x deeper than the Al alloy: after the rigid-arm correction CO-8's spin stays
+// 1.55e-4 rad/s above CO-6's at every incidence (65, 75, 85 deg), which is 1.2e-4 of w' = 1.29 rad/s at 65 deg
+// but 5e-5 of the 3 rad/s spin change the friction impulse makes: the spin change is what is compared.
+TEST(ChungOoi8, GrossSlidingEqualsCo6Nylon) { check_co8(kNylon, Options{}, true, true, Co8Spin::change); }
