@@ -23,6 +23,8 @@ find_package(yaml-cpp REQUIRED)
 find_package(METIS REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)  # Debian nlohmann-json3-dev: the JSON writer (io/json.hpp)
+find_package(Boost 1.74 REQUIRED)  # Debian libboost-math-dev (header-only): the distributions of diagnose/stats.cpp
 find_package(hwy REQUIRED)  # Google Highway (Debian libhwy-dev): the SIMD contact kernel, dispatched at run time
 
 include(SandshotWarnings)

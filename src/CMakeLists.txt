@@ -67,6 +67,7 @@ sandshot_module(io
   io/config_effects.cpp
   io/config_geometry.cpp
   io/config_particles.cpp
+  io/json.cpp
   io/lammps_data.cpp
   io/thermo.cpp
   io/particle_io.cpp
@@ -75,7 +76,7 @@ sandshot_module(io
   io/run_folder.cpp
 )
 target_link_libraries(sandshot_io
-  PUBLIC sandshot_neighbor sandshot_contact sandshot_geometry sandshot_core MPI::MPI_CXX
+  PUBLIC sandshot_neighbor sandshot_contact sandshot_geometry sandshot_core MPI::MPI_CXX nlohmann_json::nlohmann_json
   PRIVATE sandshot_parallel yaml-cpp ${HDF5_C_LIBRARIES})
 target_include_directories(sandshot_io SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 
@@ -127,7 +128,7 @@ sandshot_module(diagnose
   diagnose/diagnose.cpp
 )
 target_link_libraries(sandshot_diagnose PUBLIC sandshot_core MPI::MPI_CXX
-                      PRIVATE sandshot_driver sandshot_cases sandshot_io sandshot_parallel yaml-cpp)
+                      PRIVATE sandshot_driver sandshot_cases sandshot_io sandshot_parallel yaml-cpp Boost::headers)
 # diagnose renders its plots with cases/tools/plot_diagnosis.py from the source tree.
 set_source_files_properties(diagnose/diagnose.cpp PROPERTIES COMPILE_DEFINITIONS SANDSHOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
