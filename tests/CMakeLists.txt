@@ -208,7 +208,7 @@ gtest_discover_tests(sandshot_cases_tests PROPERTIES LABELS cases TIMEOUT 120 DI
 add_test(NAME cases_tests_np2
          COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:sandshot_cases_tests>
                  --gtest_filter=-*SmallPile*)
-set_tests_properties(cases_tests_np2 PROPERTIES LABELS cases TIMEOUT 120
+set_tests_properties(cases_tests_np2 PROPERTIES LABELS cases TIMEOUT 300
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
 # Job scripts (jobscripts/, tests/scripts/test_jobscripts.sh, test_restart_chain.sh): --help and --dry-run of
@@ -230,7 +230,7 @@ set_tests_properties(jobscripts_restart_chain PROPERTIES LABELS checkpoint TIMEO
 # own --signal (a 2-minute job) and an srun chain (~4 min). Skipped (77) without root or the packages.
 add_test(NAME slurm_jobs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_slurm.sh $<TARGET_FILE:sandshot> ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/slurm_jobs)
-set_tests_properties(slurm_jobs PROPERTIES LABELS "slurm;checkpoint" TIMEOUT 400 SKIP_RETURN_CODE 77 ENVIRONMENT "${_ckpt_env}")
+set_tests_properties(slurm_jobs PROPERTIES LABELS "slurm;checkpoint" TIMEOUT 900 SKIP_RETURN_CODE 77 ENVIRONMENT "${_ckpt_env}")
 add_test(NAME slurm_jobs_long COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_slurm.sh $<TARGET_FILE:sandshot>
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/slurm_jobs_long --long)
 set_tests_properties(slurm_jobs_long PROPERTIES LABELS "slurm;long" TIMEOUT 900 SKIP_RETURN_CODE 77 ENVIRONMENT "${_ckpt_env}")

@@ -154,9 +154,15 @@ while [ -z "$rank_pid" ] && [ "$SECONDS" -lt "$t_end" ]; do
     [ "$value" = "$pid" ] && rank_pid=${p#/proc/} && break
   done
 done
-# Past the dynamic loader (its libraries mapped, main() reached soon): the signal lands in the start-up.
-while [ -n "$rank_pid" ] && [ "$SECONDS" -lt "$t_end" ] && ! grep -q libmpi "/proc/$rank_pid/maps" 2>/dev/null; do :; done
-sleep 0.05
+# Once main() has blocked SIGUSR1 (bit 10 of SigBlk): the signal then lands in MPI_Init or the set-up, never
+# before main() runs (where no program can answer it), however loaded the machine is. A binary that never
+# blocks it gets the signal after 10 s, and dies of it.
+blocked() {
+  local key value
+  while read -r key value; do [ "$key" = "SigBlk:" ] && break; done 2>/dev/null <"/proc/$rank_pid/status"
+  [ -n "$value" ] && (((16#$value >> 9) & 1))
+}
+while [ -n "$rank_pid" ] && [ "$SECONDS" -lt "$t_end" ] && ! blocked; do :; done
 [ -n "$rank_pid" ] && kill -USR1 "$rank_pid"
 timeout -k 5 "$limit" tail --pid="$pid" -f /dev/null
 wait "$pid"

@@ -124,16 +124,17 @@ say "cluster up: node $node, 2 CPUs, slurmctld port $port_ctld, slurmd port $por
 # ---- helpers ----
 job_state() { scontrol show job "$1" 2> /dev/null | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p'; }
 job_exit() { scontrol show job "$1" 2> /dev/null | sed -n 's/.* ExitCode=\([0-9:]*\).*/\1/p'; }
-# wait_state ID STATE...: until the job's state is one of them (120 s at most).
+# wait_state ID STATE...: until the job's state is one of them (300 s at most: a job that runs its case to the
+# end needs that on a loaded machine; ~20 s on a quiet one).
 wait_state() {
   local id=$1 s
   shift
-  for _ in $(seq 240); do
+  for _ in $(seq 600); do
     s=$(job_state "$id")
     for want in "$@"; do [[ "$s" == "$want" ]] && return 0; done
     sleep 0.5
   done
-  fail "job $id is $s, not ${*} after 120 s"
+  fail "job $id is $s, not ${*} after 300 s"
 }
 # wait_stepping FILE: until the job log FILE has two thermo lines after its last header (the run is in its loop).
 wait_stepping() {
