@@ -182,16 +182,6 @@ Catalogue load_catalogue(const std::string& path) {
     throw io::ConfigError(path + " (line " + std::to_string(e.mark.line + 1) + "): not valid YAML: " + e.msg);
   }
   io::checked::File file(path);
-  // A --set assignment, checked by the one override parser.
-  const auto assignment = [](const Value& v) {
-    const std::string s = v.string();
-    try {
-      io::parse_override(s);
-    } catch (const io::ConfigError&) {
-      v.fail("'" + s + "' is not key=value");
-    }
-    return s;
-  };
   const auto names = [](const Value& v, const std::string& what) {
     if (!v.is_sequence()) v.fail("expected a sequence of " + what);
     std::vector<std::string> out;
@@ -212,7 +202,7 @@ Catalogue load_catalogue(const std::string& path) {
       if (!safe_folder_name(vname)) sv.fail("a variant's name names its run folders: use letters, digits, '_' and '-' only");
       if (!sv.is_sequence() || sv.node().size() == 0) sv.fail("expected a sequence of key=value assignments");
       std::vector<std::string> sets;
-      for (const auto& item : sv.sequence()) sets.push_back(assignment(item));
+      for (const auto& item : sv.sequence()) sets.push_back(io::checked::assignment(item));
       e.choices.emplace_back(vname, sets);
     }
     if (!b) file.fail(io::checked::join(v.path(), "baseline"), v.node().Mark(), "missing required key: the variant of the base model");
@@ -228,7 +218,7 @@ Catalogue load_catalogue(const std::string& path) {
       file.fail(io::checked::join(v.path(), "set"), sv ? sv->node().Mark() : v.node().Mark(), "expected a sequence of key=value assignments");
     bool uses_value = false;
     for (const auto& item : sv->sequence()) {
-      e.set.push_back(assignment(item));
+      e.set.push_back(io::checked::assignment(item));
       uses_value = uses_value || e.set.back().find("{value}") != std::string::npos;
     }
     if (!uses_value) sv->fail("no assignment uses {value} (the parameter)");

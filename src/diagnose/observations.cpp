@@ -105,16 +105,6 @@ std::vector<double> nullable_numbers(const Value& v) {
   return out;
 }
 
-// `set:` entries are case overrides: checked by the one override parser.
-std::string assignment(const Value& v) {
-  const std::string s = v.string();
-  try {
-    io::parse_override(s);
-  } catch (const io::ConfigError&) {
-    v.fail("'" + s + "' is not key=value");
-  }
-  return s;
-}
 
 Observation observation(const std::string& name, const Value& v) {
   Observation o;
@@ -152,7 +142,7 @@ Observation observation(const std::string& name, const Value& v) {
   }
   if (const auto& s = set) {
     if (!s->is_sequence()) s->fail("expected a sequence of key=value case overrides");
-    for (const auto& item : s->sequence()) o.set.push_back(assignment(item));
+    for (const auto& item : s->sequence()) o.set.push_back(io::checked::assignment(item));
   }
   if (x || t) {
     o.kind = x ? Kind::profile : Kind::series;

@@ -1,6 +1,7 @@
 // The checked YAML reader (io/checked_yaml.hpp): typed reads with file, key path and line; unknown keys
 // with suggestions; every mistake of a file collected and reported at once.
 #include <sandshot/io/checked_yaml.hpp>
+#include <sandshot/io/config.hpp>
 
 #include <algorithm>
 #include <cctype>
@@ -295,6 +296,16 @@ long non_negative_long(const Value& v) {
   const long long x = v.integer();
   require(x >= 0, v, "must not be negative, got " + v.node().Scalar());
   return static_cast<long>(x);
+}
+
+std::string assignment(const Value& v) {
+  const std::string s = v.string();
+  try {
+    parse_override(s);
+  } catch (const ConfigError&) {
+    v.fail("'" + s + "' is not key=value");
+  }
+  return s;
 }
 
 }  // namespace sandshot::io::checked

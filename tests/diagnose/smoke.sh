@@ -109,8 +109,8 @@ refuse() {  # catalogue text, expected message
   echo "PASS: bad catalogue refused: $(cat "$work/bad.err")"
 }
 sed 's/baseline:/basline:/' "$src/cases/disamatic/effects_mini.yaml" > "$work/misspelt.yaml"
-refuse "$(cat "$work/misspelt.yaml")" "bad.yaml: effects.air_drag.parameter.basline: unknown key"
+refuse "$(cat "$work/misspelt.yaml")" "bad.yaml: key 'effects.air_drag.parameter.basline' (line 20): unknown key"
 refuse "$(printf 'format: sandshot-effects/1\neffects:\n  t:\n    choices: {a: ["contact.tension=clipped"], b: ["contact.tension=allowed"]}\n    baseline: c')" \
-  "bad.yaml: effects.t.baseline: 'c' is not one of the choices"
+  "bad.yaml: key 'effects.t.baseline' (line 5): 'c' is not one of the choices"
 refuse "$(printf 'format: sandshot-effects/1\neffects:\n  t:\n    choices: {a: ["contact.tension=clipped"], b: ["contact.tension=allowed"]}\n    baseline: b')" \
   "bad.yaml: effects.t.baseline: the variant 'b' changes"

@@ -161,4 +161,8 @@ double non_negative(const Value& v);
 long positive_long(const Value& v);
 long non_negative_long(const Value& v);
 
+// A `key.path=value` entry (a --set written in an observations file or a catalogue), checked by the one
+// override parser (io::parse_override); returned as written.
+std::string assignment(const Value& v);
+
 }  // namespace sandshot::io::checked
