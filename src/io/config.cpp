@@ -45,6 +45,16 @@ void check_box(const Value& hi_value, const Vec3& lo, const Vec3& hi, int dimens
                     std::to_string(hi[k]) + ")");
 }
 
+std::pair<Vec3, Vec3> read_box(const Value& v, int dimension) {
+  const Map m = v.map();
+  const Vec3 lo = m.need("lo").vec(dimension);
+  const Value hv = m.need("hi");
+  const Vec3 hi = hv.vec(dimension);
+  m.done();
+  check_box(hv, lo, hi, dimension);
+  return {lo, hi};
+}
+
 // Each section, and each entry of a list or of named entries, is read on its own: a mistake abandons
 // that entry only, so that one run reports every mistake of the file (File::finish). Sections that are
 // checked against others (walls, particles, sources... against the domain and the materials) are read

@@ -6,6 +6,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <tuple>
 #include <vector>
 
 namespace sandshot::io::case_reader {
@@ -322,13 +323,7 @@ void CaseParser::pile(const Map& m, ProbesConfig& p) {
     const Map q = pv->map();
     PileProbeConfig& c = p.pile;
     c.enabled = true;
-    const Value bv = q.need("box");
-    const Map b = bv.map();
-    c.box_lo = b.need("lo").vec(dim_);
-    const Value hv = b.need("hi");
-    c.box_hi = hv.vec(dim_);
-    b.done();
-    check_box(hv, c.box_lo, c.box_hi, dim_);
+    std::tie(c.box_lo, c.box_hi) = read_box(q.need("box"), dim_);
     if (auto t = q.get("count_top")) {
       c.count_top = t->number();
       require(c.count_top > c.box_hi.y(), *t, "must be above the rim (box.hi y = " + std::to_string(c.box_hi.y()) + ")");

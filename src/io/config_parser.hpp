@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace sandshot::io::case_reader {
@@ -36,6 +37,8 @@ int used_axes(int dimension);
 const char* axis_name(int k);
 // hi > lo on every axis the run uses.
 void check_box(const Value& hi_value, const Vec3& lo, const Vec3& hi, int dimension);
+// A `{lo: [...], hi: [...]}` map of `dimension` coordinates each, hi > lo on every axis the run uses.
+std::pair<Vec3, Vec3> read_box(const Value& v, int dimension);
 
 // Reads one case file into a CaseConfig; its mistakes are recorded in the File (checked_yaml.hpp).
 class CaseParser {

@@ -6,18 +6,14 @@
 #include <cmath>
 #include <cstdio>
 #include <system_error>
+#include <tuple>
 
 namespace sandshot::io::case_reader {
 
 // Region lo/hi of a generator, inside the domain on non-periodic axes.
 void CaseParser::region(const Map& block, ParticleBlockConfig& b, const CaseConfig& cfg) {
   const Value rv = block.need("region");
-  const Map r = rv.map();
-  b.region_lo = r.need("lo").vec(dim_);
-  const Value hv = r.need("hi");
-  b.region_hi = hv.vec(dim_);
-  r.done();
-  check_box(hv, b.region_lo, b.region_hi, dim_);
+  std::tie(b.region_lo, b.region_hi) = read_box(rv, dim_);
   const double tol = 1e-12 * (cfg.domain.hi - cfg.domain.lo).norm();
   for (int k = 0; k < used_axes(dim_); ++k)
     if (!cfg.domain.periodic[static_cast<std::size_t>(k)] &&
