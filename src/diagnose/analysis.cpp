@@ -1,10 +1,10 @@
 #include <sandshot/diagnose/analysis.hpp>
+#include <sandshot/core/random.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
-#include <random>
 #include <set>
 
 namespace sandshot::diagnose {
@@ -524,7 +524,7 @@ EffectFit fit_effect(const Response& r, const std::vector<Component>& comps, con
   f.sigma_data = half_width(f.grid, f.profile, best);
   std::vector<double> drawn;
   if (!gauss.empty()) {
-    std::mt19937_64 gen(kDrawSeed);
+    SplitMix64 gen{kDrawSeed};
     std::vector<Surrogate1D::Sampler> samplers;
     for (std::size_t i : gauss) samplers.push_back(r.comps[i].surface.sampler(tgrid));
     std::vector<std::vector<double>> m(gauss.size(), std::vector<double>(kGrid));
@@ -774,7 +774,7 @@ PairFit fit_pair(const PairResponse& p, const std::vector<Component>& comps, con
   const double scale = std::max(1.0, std::sqrt(f.cal_after.q / std::max(1.0, f.cal_after.mean - 2)));
   std::vector<double> da, db;
   if (!gauss.empty()) {
-    std::mt19937_64 gen(kDrawSeed);
+    SplitMix64 gen{kDrawSeed};
     std::vector<Surrogate1D::Sampler> sa, sb;
     for (std::size_t i : gauss) sa.push_back(A.comps[i].surface.sampler(ua)), sb.push_back(B.comps[i].surface.sampler(ub));
     auto xa = fa, xb = fb;

@@ -1,5 +1,6 @@
 #include "study.hpp"
 
+#include <sandshot/core/random.hpp>
 #include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/engine/run.hpp>
 #include <sandshot/io/checked_yaml.hpp>
@@ -25,7 +26,6 @@
 #include <limits>
 #include <map>
 #include <optional>
-#include <random>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -150,16 +150,6 @@ NoiseSpec parse_noise(const std::string& spec) {
   return n;
 }
 
-// Normal draws from a portable stream (std::normal_distribution differs between libraries).
-struct Gaussian {
-  std::mt19937_64 gen;
-  explicit Gaussian(std::uint64_t seed) : gen(seed) {}
-  double next() {
-    const double u1 = (static_cast<double>(gen() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = (static_cast<double>(gen() >> 11) + 0.5) * 0x1.0p-53;
-    return std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
-  }
-};
 }  // namespace
 
 const EffectSpec* Catalogue::find(const std::string& name) const {
@@ -446,7 +436,7 @@ void observe(const ObserveOptions& o, MPI_Comm comm) {
   obs.provenance["seeds"] = std::to_string(o.seeds) + " from " + std::to_string(o.seed_base) +
                             (n_flagged ? " (" + std::to_string(n_flagged) + " flagged by an outcome flag)" : "");
   obs.provenance["noise"] = o.noise + " (noise seed " + std::to_string(o.noise_seed) + ")";
-  Gaussian g(o.noise_seed);
+  SplitMix64 noise_stream{o.noise_seed};
   for (const auto& name : names) {
     const auto it = runs[0].find(name);
     if (it == runs[0].end()) throw std::runtime_error("--observables: '" + name + "' is not in the case's observables.json");
@@ -477,7 +467,7 @@ void observe(const ObserveOptions& o, MPI_Comm comm) {
     const EnsembleStats st = ensemble_stats(member);
     bool partial = false;
     for (std::size_t i = 0; i < first.values.size(); ++i) {
-      const double draw = g.next();  // drawn for every value, so the stream does not depend on NaNs
+      const double draw = standard_normal(noise_stream);  // drawn for every value, so the stream does not depend on NaNs
       if (flag) {
         // A count: the fraction of realizations flagged, compared as a count (its uncertainty is not used).
         ob.values.push_back(st.mean[i]);

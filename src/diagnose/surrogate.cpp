@@ -137,11 +137,11 @@ double Surrogate1D::linear_weight() const {
   return w;
 }
 
-Eigen::VectorXd Surrogate1D::Sampler::draw(std::mt19937_64& gen) {
+Eigen::VectorXd Surrogate1D::Sampler::draw(SplitMix64& rng) {
   const auto& members = s_->members_;
   if (members.empty()) return {};
   if (factors_.empty()) factors_.resize(members.size()), means_.resize(members.size());
-  const double u = (static_cast<double>(gen() >> 11) + 0.5) * 0x1.0p-53;
+  const double u = rng.uniform_open();
   std::size_t k = 0;
   for (double cum = members[0].weight; k + 1 < members.size() && cum < u; cum += members[++k].weight) {
   }
@@ -167,13 +167,7 @@ Eigen::VectorXd Surrogate1D::Sampler::draw(std::mt19937_64& gen) {
     }
   }
   Eigen::VectorXd z(G);
-  for (Eigen::Index i = 0; i < G; i += 2) {  // Box-Muller pairs (portable, unlike std::normal_distribution)
-    const double u1 = (static_cast<double>(gen() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = (static_cast<double>(gen() >> 11) + 0.5) * 0x1.0p-53;
-    const double r = std::sqrt(-2 * std::log(u1));
-    z(i) = r * std::cos(2 * M_PI * u2);
-    if (i + 1 < G) z(i + 1) = r * std::sin(2 * M_PI * u2);
-  }
+  for (Eigen::Index i = 0; i < G; ++i) z(i) = standard_normal(rng);
   return means_[k] + factors_[k] * z;
 }
 

@@ -1,9 +1,9 @@
 #include <sandshot/engine/generators.hpp>
+#include <sandshot/core/random.hpp>
 #include <sandshot/engine/radius.hpp>
 #include <sandshot/io/lammps_data.hpp>
 
 #include <cmath>
-#include <random>
 #include <sstream>
 #include <unordered_map>
 
@@ -29,7 +29,7 @@ struct BlockRadii {
 // the placed radii follow the distribution (retrying with another radius would favour the small ones).
 void random_fill(const io::CaseConfig& c, std::size_t b, const io::ParticleBlockConfig& blk,
                  std::vector<ParticleSeed>& out) {
-  std::mt19937_64 rng(blk.seed);
+  SplitMix64 rng{blk.seed};
   BlockRadii radii{blk};
   const int dims = c.dimension == 2 ? 2 : 3;
   const double r_max = blk.radius, cell = 2 * r_max;
@@ -40,7 +40,6 @@ void random_fill(const io::CaseConfig& c, std::size_t b, const io::ParticleBlock
     const long long k = dims == 3 ? static_cast<long long>(std::floor(x[2] / cell)) + oz : 0;
     return (i * 73856093LL) ^ (j * 19349663LL) ^ (k * 83492791LL);
   };
-  std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int d = 0; d < dims; ++d)
     if (blk.region_hi[d] - blk.region_lo[d] < 2 * r_max) fail(c, b, "region is narrower than one particle diameter");
   std::size_t placed = 0, attempts = 0;
@@ -53,7 +52,7 @@ void random_fill(const io::CaseConfig& c, std::size_t b, const io::ParticleBlock
                      " particles without overlap; enlarge the region or lower count");
     const Vec3 lo = blk.region_lo + Vec3::Constant(r), hi = blk.region_hi - Vec3::Constant(r);
     Vec3 x = Vec3::Zero();
-    for (int d = 0; d < dims; ++d) x[d] = lo[d] + (hi[d] - lo[d]) * u(rng);
+    for (int d = 0; d < dims; ++d) x[d] = lo[d] + (hi[d] - lo[d]) * rng.uniform();
     bool ok = true;
     for (int oz = -zr; oz <= zr && ok; ++oz)
       for (int oy = -1; oy <= 1 && ok; ++oy)
@@ -97,9 +96,8 @@ std::vector<ParticleSeed> generate_particles(const io::CaseConfig& c) {
         out.push_back(s);
       }
     } else if (blk.kind == "lattice") {
-      std::mt19937_64 rng(blk.seed);
+      SplitMix64 rng{blk.seed};
       BlockRadii radii{blk};  // the sites stay those of the largest radius
-      std::uniform_real_distribution<double> jit(-blk.jitter, blk.jitter);
       int n[3] = {1, 1, 1};
       for (int d = 0; d < dims; ++d)
         n[d] = std::max(0, static_cast<int>(std::floor((blk.region_hi[d] - blk.region_lo[d] - 2 * blk.radius) / blk.spacing)) + 1);
@@ -111,7 +109,7 @@ std::vector<ParticleSeed> generate_particles(const io::CaseConfig& c) {
             s.x = blk.region_lo + Vec3::Constant(blk.radius) + blk.spacing * Vec3(i, j, dims == 3 ? k : 0);
             if (dims == 2) s.x[2] = 0;
             if (blk.jitter > 0)
-              for (int d = 0; d < dims; ++d) s.x[d] += jit(rng);
+              for (int d = 0; d < dims; ++d) s.x[d] += blk.jitter * (2 * rng.uniform() - 1);  // in [-jitter, jitter)
             s.v = blk.velocity;
             s.radius = radii.next();
             s.material = mat;

@@ -335,10 +335,11 @@ TEST(DiagnoseSurrogate, JointDrawsHaveTheSurrogatesMeanAndVariance) {
   const auto s = Surrogate1D::fit(design(gen, saturating, {0, 0.25, 0.5, 0.75, 1}, 0.3));
   const std::vector<double> grid = {0.1, 0.6};
   auto sampler = s.sampler(grid);
+  sandshot::SplitMix64 stream{19};
   double m0 = 0, v0 = 0, c01 = 0, m1 = 0;
   const int n = 400000;
   for (int k = 0; k < n; ++k) {
-    const auto x = sampler.draw(gen);
+    const auto x = sampler.draw(stream);
     m0 += x(0) / n, m1 += x(1) / n, v0 += x(0) * x(0) / n, c01 += x(0) * x(1) / n;
   }
   EXPECT_NEAR(m0, s.mean(0.1), 0.02);

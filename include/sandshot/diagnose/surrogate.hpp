@@ -8,9 +8,10 @@
 // saturation that the points show gets the short length scales' weight. The posterior variance (of
 // the average, including the spread between its members) is the surrogate's own uncertainty, which
 // the fit carries into the parameter's sd.
+#include <sandshot/core/random.hpp>
+
 #include <Eigen/Dense>
 
-#include <random>
 #include <vector>
 
 namespace sandshot::diagnose {
@@ -34,7 +35,7 @@ class Surrogate1D {
   class Sampler {
    public:
     Sampler(const Surrogate1D& s, std::vector<double> grid) : s_(&s), grid_(std::move(grid)) {}
-    Eigen::VectorXd draw(std::mt19937_64& gen);
+    Eigen::VectorXd draw(SplitMix64& rng);
 
    private:
     const Surrogate1D* s_;
