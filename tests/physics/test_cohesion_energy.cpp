@@ -3,12 +3,13 @@
 // large one (itself held by a strongly cohesive ceiling) likewise with the pair pull-off 1.5 pi R_min W.
 #include "sim_helpers.hpp"
 
+#include <sandshot/core/random.hpp>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -165,8 +166,8 @@ double elastic_gas_drift(double* ke0_out) {
       "particles:\n"
       "  - {type: random_fill, material: ball, radius: 0.005, region: {lo: [0.006, 0.006, 0.006], hi: [0.054, 0.054, 0.054]}, "
       "count: 50, seed: 11}\n");
-  std::mt19937_64 rng(4242);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  sandshot::SplitMix64 rng{4242};
+  const auto u = [](sandshot::SplitMix64& g) { return 2 * g.uniform() - 1; };
   auto& p = sim.particles();
   for (std::size_t i = 0; i < p.n_local; ++i) p.v[i] = sandshot::Vec3(u(rng), u(rng), u(rng));
   const double e0 = total_energy(sim, 0.005, 1e7, 0.3, 0.06);

@@ -10,6 +10,7 @@
 //    m g + V R_open U = F_DF(slip) (bisection) in the engine.
 #include "sim_helpers.hpp"
 
+#include <sandshot/core/random.hpp>
 #include <sandshot/effects/air_drag.hpp>
 #include <sandshot/diagnose/diagnose.hpp>
 #include <sandshot/effects/darcy.hpp>
@@ -19,7 +20,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -80,8 +80,8 @@ TEST(DarcyGas, ColumnThroughTwoBedsGivesTheSeriesPressure) {
   const double h = 0.01, depth = 0.01, r = 0.001, U = 2.0;
   DarcyGas gas(darcy_config(U, box(0, 0, h, 10 * h), h, box(0, 9 * h, h, 10 * h), box(0, 0, h, h)), domain(h, 10 * h, depth), 3, MPI_COMM_WORLD);
   ParticleStore p;
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u01(0.1, 0.9);
+  sandshot::SplitMix64 rng{5};
+  const auto u01 = [](sandshot::SplitMix64& g) { return 0.1 + 0.8 * g.uniform(); };
   std::vector<int> count(10, 0);
   for (int c = 1; c <= 8; ++c) {
     count[static_cast<std::size_t>(c)] = c <= 4 ? 40 : 10;
@@ -140,8 +140,9 @@ TEST(DarcyGas, TwoDimensionalGridWithARibConservesTheGas) {
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   ParticleStore p, all;
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> ux(0.0, 12 * h), uy(h, 6 * h);
+  sandshot::SplitMix64 rng{11};
+  const auto ux = [&](sandshot::SplitMix64& g) { return 12 * h * g.uniform(); };
+  const auto uy = [&](sandshot::SplitMix64& g) { return h + 5 * h * g.uniform(); };
   const auto deal = [&](int k, const Vec3& x) {
     add_grain(all, x, r);
     if (k % ranks == rank) add_grain(p, x, r);

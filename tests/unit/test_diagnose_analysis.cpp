@@ -1,6 +1,7 @@
 // The diagnosis statistics on synthetic numbers with known answers (no simulations): gaps with count
 // parts, flagged runs, the fit and its sd, the held-out test's size and power, detection limits, pairs,
 // discrete variants, the verdict and its stability over repeats, the design plan, observation files.
+#include <sandshot/core/random.hpp>
 #include <sandshot/diagnose/analysis.hpp>
 #include <sandshot/diagnose/observations.hpp>
 #include <sandshot/diagnose/plan.hpp>
@@ -12,7 +13,6 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <random>
 
 using namespace sandshot::diagnose;
 
@@ -43,27 +43,25 @@ struct Synthetic {
   std::function<double(std::size_t, double)> mean;
   std::size_t n = 0;
   double sd = 0.05;
-  RunRecord run(double theta, std::mt19937_64& gen) const {
-    std::normal_distribution<double> n01;
+  RunRecord run(double theta, sandshot::SplitMix64& gen) const {
     RunRecord r;
-    for (std::size_t i = 0; i < n; ++i) r.values.push_back(mean(i, theta) + sd * n01(gen));
+    for (std::size_t i = 0; i < n; ++i) r.values.push_back(mean(i, theta) + sd * sandshot::standard_normal(gen));
     return r;
   }
-  DesignPoint point(double theta, int runs, std::mt19937_64& gen) const {
+  DesignPoint point(double theta, int runs, sandshot::SplitMix64& gen) const {
     DesignPoint p;
     p.theta = theta;
     for (int k = 0; k < runs; ++k) p.runs.push_back(run(theta, gen));
     return p;
   }
   // Observed: the mean of `r` realizations at theta plus measurement noise u.
-  std::vector<Component> observe(double theta, int r, double u, std::mt19937_64& gen) const {
-    std::normal_distribution<double> n01;
+  std::vector<Component> observe(double theta, int r, double u, sandshot::SplitMix64& gen) const {
     std::vector<double> y(n, 0.0);
     for (int k = 0; k < r; ++k) {
       const auto x = run(theta, gen);
       for (std::size_t i = 0; i < n; ++i) y[i] += x.values[i] / r;
     }
-    for (auto& v : y) v += u * n01(gen);
+    for (auto& v : y) v += u * sandshot::standard_normal(gen);
     return scalar_components(y, std::vector<double>(n, u), r);
   }
 };
@@ -91,7 +89,7 @@ struct Diagnosed {
 // As the diagnosis: six base runs, the first three anchor the surface at off, the other three (no
 // design run shares their noise) are the held-out test's reference.
 Diagnosed diagnose_synthetic(const Synthetic& sim, const std::vector<Component>& comps, double lo, double hi, const std::vector<double>& design,
-                             int runs_per_point, std::mt19937_64& gen, double alpha = 0.01) {
+                             int runs_per_point, sandshot::SplitMix64& gen, double alpha = 0.01) {
   Diagnosed d;
   std::vector<DesignPoint> pts = {sim.point(lo, 3, gen)};
   for (double v : design) pts.push_back(sim.point(v, runs_per_point, gen));
@@ -163,10 +161,10 @@ TEST(DiagnoseStats, ABinThatOneParticleDecidesIsACountNotAGaussian) {
   // against a 6-run base model pooled with 8 design runs: the gap exceeds the 1 % point of its chi-square
   // in 3.4 % of 2000 trials (the count alone where most runs lack a value; a Gaussian part where most
   // have one, whose two levels a few runs estimate badly), a Gaussian over the runs with a value in 12 %.
-  std::mt19937_64 gen(23);
-  std::bernoulli_distribution present(0.3), stacked(0.3);
-  std::normal_distribution<double> n01;
-  const auto draw = [&] { return present(gen) ? (stacked(gen) ? 0.010 : 0.005) + 1e-5 * n01(gen) : kNaN; };
+  sandshot::SplitMix64 gen{23};
+  const auto present = [](sandshot::SplitMix64& g) { return g.uniform() < 0.3; };
+  const auto stacked = present;
+  const auto draw = [&] { return present(gen) ? (stacked(gen) ? 0.010 : 0.005) + 1e-5 * sandshot::standard_normal(gen) : kNaN; };
   int exceed = 0, exceed_gauss = 0;
   const int trials = 2000;
   for (int t = 0; t < trials; ++t) {
@@ -209,7 +207,7 @@ TEST(DiagnoseStats, ABinThatOneParticleDecidesIsACountNotAGaussian) {
 TEST(DiagnoseStats, FlaggedRunsAreAnOutcomeOfTheirOwnNotNoise) {
   // h_p responds linearly; at one design point a run hung up (its flag set, its h_p 20 sd low). Flagged,
   // it is counted in the flag's component and left out of h_p's noise and surface.
-  std::mt19937_64 gen(29);
+  sandshot::SplitMix64 gen{29};
   Synthetic sim{[](std::size_t i, double th) { return i == 0 ? 0.04 + 0.002 * th : 0.0; }, 2, 0.001};
   std::vector<DesignPoint> pts = {sim.point(0, 6, gen), sim.point(2, 2, gen), sim.point(4, 2, gen), sim.point(6, 2, gen)};
   pts[2].runs[0].values[0] -= 0.02;
@@ -234,8 +232,8 @@ TEST(DiagnoseStats, FitRecoversTheParameterWithHonestUncertainty) {
   // Ten observables respond linearly (different slopes) to theta in [0, 10]; the data are made at
   // theta_true as the mean of two realizations plus measurement noise. Over 200 trials the fitted theta
   // is within 2 sd of the truth in at least 87 % (95 % expected for a Gaussian).
-  std::mt19937_64 gen(42);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  sandshot::SplitMix64 gen{42};
+  const auto u01 = [](sandshot::SplitMix64& g) { return g.uniform(); };
   int within = 0;
   const int trials = 100;
   for (int t = 0; t < trials; ++t) {
@@ -254,8 +252,8 @@ TEST(DiagnoseStats, FitFollowsALateOnsetAndCarriesTheSurrogatesUncertainty) {
   // The observables respond only above theta = 5 (a late onset the old quadratic bent around). With
   // two runs per point the fit covers the truth; with a single run per point the surrogate's share of
   // the sd is larger.
-  std::mt19937_64 gen(43);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  sandshot::SplitMix64 gen{43};
+  const auto u01 = [](sandshot::SplitMix64& g) { return g.uniform(); };
   Synthetic sim{[](std::size_t i, double th) { return 0.1 * static_cast<double>(i) + (i % 2 ? 1 : -1) * 0.08 * std::max(0.0, th - 5); }, 8, 0.05};
   int within = 0;
   double share1 = 0, share4 = 0;
@@ -275,9 +273,9 @@ TEST(DiagnoseStats, FitFollowsALateOnsetAndCarriesTheSurrogatesUncertainty) {
 TEST(DiagnoseStats, HeldOutTestHasItsSizeAndThePowerItReports) {
   // Without the effect (data at off) the held-out test at alpha = 0.05 rejects about 5 % of the time;
   // with it (at theta = 3 of 10), as often as the power it reports on average.
-  std::mt19937_64 gen(47);
+  sandshot::SplitMix64 gen{47};
   std::vector<double> a(12), b(12);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const auto u01 = [](sandshot::SplitMix64& g) { return g.uniform(); };
   for (std::size_t i = 0; i < 12; ++i) a[i] = u01(gen), b[i] = (i % 2 ? 1 : -1) * 0.01;
   Synthetic sim{[&](std::size_t i, double th) { return a[i] + b[i] * th; }, 12, 0.05};
   int null_reject = 0, reject = 0;
@@ -311,7 +309,7 @@ TEST(DiagnoseStats, DetectionLimitIsWhereTheGapTestsPowerReachesOneHalf) {
   EXPECT_TRUE(std::isnan(detection_limit(r, before, {}, comps, identity(1), 0.01)));
   // Noisy design points of no effect must not look like one: over 200 flat surfaces (runs N(0, 1),
   // two per point) fewer than 10 % report a limit inside the prior.
-  std::mt19937_64 gen(7);
+  sandshot::SplitMix64 gen{7};
   Synthetic flat{[](std::size_t, double) { return 0.0; }, 1, 1.0};
   int spurious = 0;
   comps[0].uncertainty = 1e-6;
@@ -416,7 +414,7 @@ TEST(DiagnoseStats, AJointFitFindsAPairWhoseEffectsPartlyCancel) {
   // Effect a raises all twelve observables with its parameter; b lowers the first six as much and the
   // others a little: together at (0.6, 0.6) the first six do not move. Neither single explains that;
   // the joint fit (interaction measured on the 2 x 2 joint design) recovers both and is named.
-  std::mt19937_64 gen(53);
+  sandshot::SplitMix64 gen{53};
   const std::size_t n = 12;
   const auto base_mean = [](std::size_t i) { return 0.05 * static_cast<double>(i); };
   Synthetic A{[&](std::size_t i, double t) { return base_mean(i) + t; }, n, 0.05};
@@ -471,7 +469,7 @@ TEST(DiagnoseStats, AJointFitFindsAPairWhoseEffectsPartlyCancel) {
 TEST(DiagnoseStats, AWithheldDiscreteVariantIsNamed) {
   // An entry with two variants besides the baseline: A shifts the first five observables, B the last
   // five. Data made with B: B is selected on the calibration half, confirmed on the held-out half.
-  std::mt19937_64 gen(59);
+  sandshot::SplitMix64 gen{59};
   const std::size_t n = 10;
   const auto mean = [](std::size_t i) { return 0.1 * static_cast<double>(i); };
   Synthetic base{[&](std::size_t i, double) { return mean(i); }, n, 0.05};
