@@ -48,14 +48,14 @@ add_test(NAME shell_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/che
 set_tests_properties(shell_scripts PROPERTIES LABELS unit)
 
 # The module floors (ARCHITECTURE.md): no include of a module on the same or a higher floor, no MPI call
-# outside parallel/, io/ and app/ (tests/scripts/check_layering.py); layering_detects runs the check on a
+# outside parallel/, io/ and app/, no standard-library random stream outside core/random (tests/scripts/check_layering.py); layering_detects runs the check on a
 # fixture that breaks each rule.
 add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.py ${PROJECT_SOURCE_DIR})
 add_test(NAME layering_detects COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.py
          ${CMAKE_CURRENT_SOURCE_DIR}/scripts/layering_fixture)
 set_tests_properties(layering PROPERTIES LABELS unit)
 set_tests_properties(layering_detects PROPERTIES LABELS unit
-  PASS_REGULAR_EXPRESSION "upward.cpp:3: core includes engine/.*direct_mpi.cpp:2: MPI_Allreduce in module engine.*sideways.hpp:2: contact includes geometry/.*same floor.*\n3 files, 3 layering violations")
+  PASS_REGULAR_EXPRESSION "upward.cpp:3: core includes engine/.*direct_mpi.cpp:2: MPI_Allreduce in module engine.*own_random.cpp:3: std::mt19937_64: draw from core.*sideways.hpp:2: contact includes geometry/.*same floor.*\n4 files, 4 layering violations")
 
 # The links of the Markdown documents (relative links and backticked repository paths) resolve
 # (tests/scripts/check_doc_links.py); doc_links_detects runs it on a fixture with one broken link of each kind.

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The module floors of Sandshot, checked: every `#include <sandshot/MODULE/...>` of src/ and
 include/sandshot/ must name the file's own module or one on a lower floor, and MPI is called only in
-the modules that own it. ARCHITECTURE.md explains the floors; this table is where they are defined.
+the modules that own it, and random numbers come only from core's stream (core/random.hpp). ARCHITECTURE.md explains the floors; this table is where they are defined.
 
 Usage: check_layering.py ROOT    (exit 1 and one line per violation, FILE:LINE: reason)
 """
@@ -37,6 +37,10 @@ MPI_ALLOWED = {}
 INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]sandshot/([a-z_0-9]+)/')
 QUOTED_UP = re.compile(r'^\s*#\s*include\s*"[^"]*\.\./')
 MPI_CALL = re.compile(r"\bMPI_[A-Z][a-z_]+\s*\(")
+# One random stream (core/random.hpp): the standard engines and distributions give other numbers with
+# other standard libraries, so they may not appear elsewhere.
+OWN_RANDOM = re.compile(r"\bstd::(mt19937\w*|minstd_rand\w*|default_random_engine|random_device|\w+_distribution)\b|\b(s?rand)\s*\(")
+RANDOM_HOME = {"src/core/random.cpp", "include/sandshot/core/random.hpp"}
 
 
 def module_of(rel):
@@ -84,6 +88,10 @@ def main(root):
                     call = MPI_CALL.search(strip_comment(line)).group(0).rstrip("( ")
                     problems.append(f"{name}:{n}: {call} in module {mod}; MPI is called only in "
                                     f"{', '.join(sorted(MPI_MODULES))} (use parallel/collectives.hpp)")
+            if name not in RANDOM_HOME and OWN_RANDOM.search(strip_comment(line)):
+                what = OWN_RANDOM.search(strip_comment(line)).group(0).rstrip("( ")
+                problems.append(f"{name}:{n}: {what}: draw from core's SplitMix64 (core/random.hpp), the one "
+                                f"random stream that gives the same numbers with every standard library")
     for name in sorted(n for n in set(MPI_ALLOWED) - mpi_seen if (root / n).exists()):
         print(f"note: {name} no longer calls MPI; remove it from MPI_ALLOWED")
     for p in problems:
