@@ -43,10 +43,12 @@ name, a_path, b_path, rebuilds = sys.argv[1:5]
 def load(path):
     with h5py.File(path, "r") as f:
         g = f["particles"]
-        order = np.argsort(g["id"][...])
-        return {k: g[k][...][order] for k in ("id", "x", "v", "omega", "radius")}
+        # The global id is `gid`; a --baseline built before format version 3 calls it `id`.
+        ids = g["gid" if "gid" in g else "id"][...]
+        order = np.argsort(ids)
+        return dict({k: g[k][...][order] for k in ("x", "v", "omega", "radius")}, gid=ids[order])
 a, b = load(a_path), load(b_path)
-assert np.array_equal(a["id"], b["id"]), "different particles"
+assert np.array_equal(a["gid"], b["gid"]), "different particles"
 dx = np.linalg.norm(a["x"] - b["x"], axis=1) / a["radius"]
 dv = np.linalg.norm(a["v"] - b["v"], axis=1)
 dw = np.linalg.norm(a["omega"] - b["omega"], axis=1)

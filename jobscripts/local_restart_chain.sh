@@ -3,7 +3,7 @@
 # segments: runs a small case once uninterrupted (WORK/ref) and once as K segments (WORK/chain), each
 # segment a separate `sandshot run ... --restart latest` (the first starts fresh) with time.steps raised
 # by S and output.checkpoint_every=S, so each segment ends with a checkpoint. Then it compares the two
-# final.h5 files particle by particle (matched by id) and prints PASS when every field is bitwise equal,
+# final.h5 files particle by particle (matched by gid) and prints PASS when every field is bitwise equal,
 # else FAIL, with the max difference. A checkpoint holds the decomposition and the positions of the last
 # neighbour rebuild, so a same-rank-count restart must be bit for bit identical (README.md, "Restarts").
 set -euo pipefail

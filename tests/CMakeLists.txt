@@ -98,7 +98,8 @@ set_tests_properties(physics_darcy_np2 PROPERTIES LABELS physics TIMEOUT 120
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
 
 # Tier 2: MPI consistency (tests/mpi): the same cases at 1-4 ranks against a 1-rank reference, invariant
-# checkers, neighbour lists against brute force, filling probes across rank boundaries. One executable, run under mpirun at each rank count.
+# checkers, neighbour lists against brute force, filling probes across rank boundaries, the fields each
+# communication verb carries (the field table's phases). One executable, run under mpirun at each rank count.
 add_executable(sandshot_mpi_tests
   support/mpi_gtest_main.cpp
   mpi/test_mpi_consistency.cpp
@@ -107,6 +108,7 @@ add_executable(sandshot_mpi_tests
   mpi/test_neighbor_bruteforce.cpp
   mpi/test_mpi_filling.cpp
   mpi/test_mpi_contact_network.cpp
+  mpi/test_field_phases.cpp
 )
 target_link_libraries(sandshot_mpi_tests PRIVATE sandshot_cases sandshot_engine sandshot_parallel GTest::gtest)
 target_include_directories(sandshot_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support ${CMAKE_CURRENT_SOURCE_DIR}/mpi)

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Compare two final states (final.h5 of sandshot runs) particle by particle, matched by id: every dataset of
+"""Compare two final states (final.h5 of sandshot runs) particle by particle, matched by gid: every dataset of
 /particles but `rank` and `vertex` (where a particle sat in the file, not its state) byte for byte, plus the
 `step` and `time` attributes. Prints PASS or FAIL with the largest |difference|; exit status 1 on FAIL (also
 when the files hold no particle: an empty comparison proves nothing).
@@ -17,7 +17,7 @@ with h5py.File(ref_path, "r") as a, h5py.File(chain_path, "r") as b:
         if va is None or vb is None or np.asarray(va).tobytes() != np.asarray(vb).tobytes():
             problems.append(f"attribute {attr}: {va!r} vs {vb!r}")
     pa, pb = a["particles"], b["particles"]
-    ia, ib = pa["id"][()], pb["id"][()]
+    ia, ib = pa["gid"][()], pb["gid"][()]
     if len(ia) != len(ib) or not np.array_equal(np.sort(ia), np.sort(ib)):
         print(f"FAIL: particle ids differ ({len(ia)} vs {len(ib)} particles)")
         sys.exit(1)
@@ -44,7 +44,7 @@ with h5py.File(ref_path, "r") as a, h5py.File(chain_path, "r") as b:
         if xa.tobytes() != xb.tobytes():
             n = int(np.count_nonzero(np.any((xa != xb).reshape(len(xa), -1), axis=1)))
             problems.append(f"field {f}: {n} particle(s) differ")
-    print(f"compared {len(ia)} particles by id, fields {', '.join(f for f in fields if f not in ('rank', 'vertex'))}")
+    print(f"compared {len(ia)} particles by gid, fields {', '.join(f for f in fields if f not in ('rank', 'vertex'))}")
     if problems:
         print("FAIL: " + "; ".join(problems) + f"; max |difference| {max_diff:.6g} (field {worst})")
         sys.exit(1)

@@ -5,13 +5,13 @@
 namespace sandshot {
 
 void ParticleStore::resize(std::size_t n) {
-#define SANDSHOT_RESIZE_FIELD(type, name, unit, meaning) name.resize(n);
+#define SANDSHOT_RESIZE_FIELD(type, name, unit, phases, meaning) name.resize(n);
   SANDSHOT_PARTICLE_FIELDS(SANDSHOT_RESIZE_FIELD)
 #undef SANDSHOT_RESIZE_FIELD
 }
 
 void ParticleStore::reserve(std::size_t n) {
-#define SANDSHOT_RESERVE_FIELD(type, name, unit, meaning) name.reserve(n);
+#define SANDSHOT_RESERVE_FIELD(type, name, unit, phases, meaning) name.reserve(n);
   SANDSHOT_PARTICLE_FIELDS(SANDSHOT_RESERVE_FIELD)
 #undef SANDSHOT_RESERVE_FIELD
 }
@@ -24,17 +24,18 @@ void ParticleStore::clear_ghosts() {
 Index ParticleStore::add_local(const Vec3& position, const Vec3& velocity, const Vec3& spin, double r, double m,
                                double moment, GlobalId id, std::int32_t mat) {
   if (n_ghost != 0) throw std::logic_error("ParticleStore::add_local with ghosts present");
-  x.push_back(position);
-  v.push_back(velocity);
-  omega.push_back(spin);
-  force.push_back(Vec3::Zero());
-  torque.push_back(Vec3::Zero());
-  image_shift.push_back(Vec3::Zero());
-  radius.push_back(r);
-  mass.push_back(m);
-  inertia.push_back(moment);
-  gid.push_back(id);
-  material.push_back(mat);
+  // Every field starts at zero (a new field needs no line here); then the given ones.
+#define SANDSHOT_APPEND_FIELD(type, name, unit, phases, meaning) name.push_back(field_zero<type>());
+  SANDSHOT_PARTICLE_FIELDS(SANDSHOT_APPEND_FIELD)
+#undef SANDSHOT_APPEND_FIELD
+  x.back() = position;
+  v.back() = velocity;
+  omega.back() = spin;
+  radius.back() = r;
+  mass.back() = m;
+  inertia.back() = moment;
+  gid.back() = id;
+  material.back() = mat;
   return static_cast<Index>(n_local++);
 }
 
@@ -44,7 +45,7 @@ void ParticleStore::compact_locals(const std::vector<char>& keep) {
   for (std::size_t i = 0; i < n_local; ++i) {
     if (!keep[i]) continue;
     if (out != i) {
-#define SANDSHOT_MOVE_FIELD(type, name, unit, meaning) name[out] = name[i];
+#define SANDSHOT_MOVE_FIELD(type, name, unit, phases, meaning) name[out] = name[i];
       SANDSHOT_PARTICLE_FIELDS(SANDSHOT_MOVE_FIELD)
 #undef SANDSHOT_MOVE_FIELD
     }
@@ -66,19 +67,19 @@ void ParticleStore::permute_locals(const std::vector<Index>& order) {
     done[k] = 1;
     auto from = static_cast<std::size_t>(order[k]);
     if (from == k) continue;
-#define SANDSHOT_SAVE_FIELD(type, name, unit, meaning) const type saved_##name = name[k];
+#define SANDSHOT_SAVE_FIELD(type, name, unit, phases, meaning) const type saved_##name = name[k];
     SANDSHOT_PARTICLE_FIELDS(SANDSHOT_SAVE_FIELD)
 #undef SANDSHOT_SAVE_FIELD
     std::size_t to = k;
     while (from != k) {
-#define SANDSHOT_MOVE_FIELD(type, name, unit, meaning) name[to] = name[from];
+#define SANDSHOT_MOVE_FIELD(type, name, unit, phases, meaning) name[to] = name[from];
       SANDSHOT_PARTICLE_FIELDS(SANDSHOT_MOVE_FIELD)
 #undef SANDSHOT_MOVE_FIELD
       to = from;
       done[to] = 1;
       from = static_cast<std::size_t>(order[to]);
     }
-#define SANDSHOT_RESTORE_FIELD(type, name, unit, meaning) name[to] = saved_##name;
+#define SANDSHOT_RESTORE_FIELD(type, name, unit, phases, meaning) name[to] = saved_##name;
     SANDSHOT_PARTICLE_FIELDS(SANDSHOT_RESTORE_FIELD)
 #undef SANDSHOT_RESTORE_FIELD
   }

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 #include <tuple>
 
 namespace sandshot::engine {
@@ -20,16 +21,22 @@ namespace {
 
 constexpr int kMaxListed = 8;  // violations spelt out in a message
 
-bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(a.data(), b.data(), 3 * sizeof(double)) == 0; }
-bool same_bits(const contact::ContactHistory& a, const contact::ContactHistory& b) {
-  return same_bits(a.tangential, b.tangential) && same_bits(a.rolling, b.rolling) &&
-         std::memcmp(&a.normal_force, &b.normal_force, sizeof(double)) == 0;
+// Field values (of the field table's types: Vec3, double, integers) compared and printed.
+template <class T>
+bool same_bits(const T& a, const T& b) {
+  return std::memcmp(static_cast<const void*>(&a), static_cast<const void*>(&b), sizeof(T)) == 0;
 }
-
-std::string fmt_vec(const Vec3& v) {
+std::string fmt_value(const Vec3& v) {
   std::ostringstream s;
   s.precision(17);
   s << "[" << v[0] << ", " << v[1] << ", " << v[2] << "]";
+  return s.str();
+}
+template <class T>
+std::string fmt_value(const T& v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << v;
   return s.str();
 }
 
@@ -56,23 +63,50 @@ void finish(InvariantReport& rep, std::size_t checked_here, const std::vector<st
   rep.message = msg.str();
 }
 
-struct OwnerRecord {  // one local particle, for ghost checks
-  GlobalId id;
+// One local particle, for the ghost checks: every field of the table (the in_ghost ones are compared),
+// its rank and its half kicks.
+struct OwnerRecord {
+#define SANDSHOT_OWNER_FIELD(type, name, unit, phases, meaning) type name;
+  SANDSHOT_PARTICLE_FIELDS(SANDSHOT_OWNER_FIELD)
+#undef SANDSHOT_OWNER_FIELD
+  Vec3 half_kick_v, half_kick_omega;
   std::int32_t rank;
-  std::int32_t pad;
-  double x[3], v[3], omega[3], force[3], torque[3], half_kick_v[3], half_kick_omega[3];
-  double mass, inertia;
 };
+
+// The owner's value that a ghost's field must equal bitwise, given the ghost's: as sent, but for v and
+// omega after a step. The last ghost update sent the owner's predicted velocity and spin of the step;
+// the owner's correction, exactly as Simulation::correct computes it, must turn them into the owner's
+// full-step values.
+Vec3 as_owner_has(std::string_view field, const Vec3& ghost, const OwnerRecord& o, double half_dt, bool after_step) {
+  if (after_step && field == "v") return (ghost - o.half_kick_v) + (half_dt / o.mass) * o.force;
+  if (after_step && field == "omega") return (ghost - o.half_kick_omega) + (half_dt / o.inertia) * o.torque;
+  return ghost;
+}
+template <class T>
+T as_owner_has(std::string_view, const T& ghost, const OwnerRecord&, double, bool) {
+  return ghost;
+}
 
 struct PairRecord {  // one pair-list entry whose partner is a ghost
   GlobalId lo, hi;          // ids, smaller first
   std::int32_t image[3];    // periods between the images of hi and lo: (shift_hi - shift_lo) / L
   std::int32_t touching;
   std::int32_t rank;
-  std::int32_t pad;
-  double tangential[3], rolling[3], normal_force;
+  contact::ContactHistory history;
   auto key() const { return std::tie(lo, hi, image[0], image[1], image[2]); }
 };
+
+// The history fields (of the table) in which two records differ, with both values; empty: bitwise equal.
+std::string history_differences(const PairRecord& x, const PairRecord& y) {
+  std::string out;
+#define SANDSHOT_HISTORY_DIFF(type, name, unit, phases, meaning)                                              \
+  if (!same_bits(x.history.name, y.history.name))                                                            \
+    out += std::string(out.empty() ? "" : ", ") + #name + " " + fmt_value(x.history.name) + " on rank " +     \
+           std::to_string(x.rank) + " != " + fmt_value(y.history.name) + " on rank " + std::to_string(y.rank);
+  SANDSHOT_HISTORY_FIELDS(SANDSHOT_HISTORY_DIFF)
+#undef SANDSHOT_HISTORY_DIFF
+  return out;
+}
 
 }  // namespace
 
@@ -114,26 +148,18 @@ InvariantReport check_ghost_owners(const engine::Simulation& sim) {
   std::vector<OwnerRecord> mine(p.n_local);
   for (std::size_t i = 0; i < p.n_local; ++i) {
     OwnerRecord& r = mine[i];
-    std::memset(static_cast<void*>(&r), 0, sizeof r);
-    r.id = p.gid[i];
+    std::memset(static_cast<void*>(&r), 0, sizeof r);  // padding too: the records travel as bytes
+#define SANDSHOT_OWNER_COPY(type, name, unit, phases, meaning) r.name = p.name[i];
+    SANDSHOT_PARTICLE_FIELDS(SANDSHOT_OWNER_COPY)
+#undef SANDSHOT_OWNER_COPY
     r.rank = sim.rank();
-    for (int d = 0; d < 3; ++d) {
-      r.x[d] = p.x[i][d];
-      r.v[d] = p.v[i][d];
-      r.omega[d] = p.omega[i][d];
-      r.force[d] = p.force[i][d];
-      r.torque[d] = p.torque[i][d];
-      if (i < sim.half_kick_velocity().size()) {
-        r.half_kick_v[d] = sim.half_kick_velocity()[i][d];
-        r.half_kick_omega[d] = sim.half_kick_spin()[i][d];
-      }
-    }
-    r.mass = p.mass[i];
-    r.inertia = p.inertia[i];
+    const bool kicked = i < sim.half_kick_velocity().size();
+    r.half_kick_v = kicked ? sim.half_kick_velocity()[i] : Vec3::Zero();
+    r.half_kick_omega = kicked ? sim.half_kick_spin()[i] : Vec3::Zero();
   }
   auto owners = parallel::all_gathered(mine, sim.comm());
   std::sort(owners.begin(), owners.end(), [](const OwnerRecord& a, const OwnerRecord& b) {
-    return a.id != b.id ? a.id < b.id : a.rank < b.rank;
+    return a.gid != b.gid ? a.gid < b.gid : a.rank < b.rank;
   });
   const auto& dec = sim.decomposition();
   const Vec3 len = dec.length();
@@ -145,35 +171,28 @@ InvariantReport check_ghost_owners(const engine::Simulation& sim) {
   seen.reserve(p.n_ghost);
   for (std::size_t g = p.n_local; g < p.size(); ++g) {
     const GlobalId id = p.gid[g];
-    auto it = std::lower_bound(owners.begin(), owners.end(), id, [](const OwnerRecord& r, GlobalId key) { return r.id < key; });
+    auto it = std::lower_bound(owners.begin(), owners.end(), id, [](const OwnerRecord& r, GlobalId key) { return r.gid < key; });
     const std::string who = "ghost " + std::to_string(id) + " on rank " + std::to_string(sim.rank());
-    if (it == owners.end() || it->id != id) {
+    if (it == owners.end() || it->gid != id) {
       found.push_back(who + ": no rank owns this id");
       continue;
     }
-    if (it + 1 != owners.end() && (it + 1)->id == id) {
+    if (it + 1 != owners.end() && (it + 1)->gid == id) {
       found.push_back(who + ": owned by ranks " + std::to_string(it->rank) + " and " + std::to_string((it + 1)->rank));
       continue;
     }
     const OwnerRecord& o = *it;
-    const Vec3 ox(o.x[0], o.x[1], o.x[2]), ov(o.v[0], o.v[1], o.v[2]), ow(o.omega[0], o.omega[1], o.omega[2]);
-    if (!same_bits(p.x[g], ox)) found.push_back(who + ": x " + fmt_vec(p.x[g]) + " != owner's " + fmt_vec(ox));
-    Vec3 gv = p.v[g], gw = p.omega[g];
-    if (after_step) {
-      // A ghost holds its owner's predicted velocity of the step; the owner's correction, exactly as
-      // Simulation::correct computes it, must turn it into the owner's full-step velocity.
-      gv = (gv - Vec3(o.half_kick_v[0], o.half_kick_v[1], o.half_kick_v[2])) +
-           (half_dt / o.mass) * Vec3(o.force[0], o.force[1], o.force[2]);
-      gw = (gw - Vec3(o.half_kick_omega[0], o.half_kick_omega[1], o.half_kick_omega[2])) +
-           (half_dt / o.inertia) * Vec3(o.torque[0], o.torque[1], o.torque[2]);
-    }
-    if (!same_bits(gv, ov))
-      found.push_back(who + ": v " + fmt_vec(p.v[g]) + (after_step ? " (corrected as the owner does: " + fmt_vec(gv) + ")" : "") +
-                      " != owner's " + fmt_vec(ov));
-    if (!same_bits(gw, ow))
-      found.push_back(who + ": omega " + fmt_vec(p.omega[g]) + (after_step ? " (corrected as the owner does: " + fmt_vec(gw) + ")" : "") +
-                      " != owner's " + fmt_vec(ow));
-    if (p.mass[g] != o.mass || p.inertia[g] != o.inertia) found.push_back(who + ": mass or inertia differ from the owner's");
+    // Every field a ghost is built with, bitwise as the owner has it.
+#define SANDSHOT_GHOST_FIELD_CHECK(type, name, unit, phases, meaning)                                           \
+  if constexpr (has_phase(phases, in_ghost)) {                                                                 \
+    const type seen_as = as_owner_has(#name, p.name[g], o, half_dt, after_step);                               \
+    if (!same_bits(seen_as, o.name))                                                                           \
+      found.push_back(who + ": " + #name + " " + fmt_value(p.name[g]) +                                        \
+                      (same_bits(seen_as, p.name[g]) ? "" : " (corrected as the owner does: " + fmt_value(seen_as) + ")") + \
+                      " != owner's " + fmt_value(o.name));                                                     \
+  }
+    SANDSHOT_PARTICLE_FIELDS(SANDSHOT_GHOST_FIELD_CHECK)
+#undef SANDSHOT_GHOST_FIELD_CHECK
     std::array<long, 3> k{0, 0, 0};
     for (int d = 0; d < 3; ++d) {
       const double s = p.image_shift[g][d];
@@ -182,7 +201,7 @@ InvariantReport check_ghost_owners(const engine::Simulation& sim) {
       const double periods = s / len[d];
       k[static_cast<std::size_t>(d)] = std::lround(periods);
       if (!periodic || std::abs(periods - static_cast<double>(k[static_cast<std::size_t>(d)])) > 1e-9 || k[static_cast<std::size_t>(d)] == 0)
-        found.push_back(who + ": image shift " + fmt_vec(p.image_shift[g]) + " is not a whole number of periods on periodic axes");
+        found.push_back(who + ": image shift " + fmt_value(p.image_shift[g]) + " is not a whole number of periods on periodic axes");
     }
     if (o.rank == sim.rank() && k == std::array<long, 3>{0, 0, 0}) found.push_back(who + ": unshifted copy of a local particle");
     seen.emplace_back(id, k);
@@ -223,12 +242,7 @@ InvariantReport check_history_symmetry(const engine::Simulation& sim) {
         for (int c = 0; c < 3; ++c) r.image[c] = len[c] > 0 ? static_cast<std::int32_t>(std::lround(rel[c] / len[c])) : 0;
         r.touching = d.squaredNorm() < rsum * rsum ? 1 : 0;
         r.rank = sim.rank();
-        const auto& h = pairs.history(static_cast<std::size_t>(k));
-        for (int c = 0; c < 3; ++c) {
-          r.tangential[c] = h.tangential[c];
-          r.rolling[c] = h.rolling[c];
-        }
-        r.normal_force = h.normal_force;
+        r.history = pairs.history(static_cast<std::size_t>(k));
         mine.push_back(r);
       }
   auto all = parallel::all_gathered(mine, sim.comm());
@@ -255,17 +269,12 @@ InvariantReport check_history_symmetry(const engine::Simulation& sim) {
           found.push_back(describe(all[m]) + ": touching but listed " + std::to_string(e - m) + " time(s) (ranks" + ranks + "), want 2");
         } else {
           const PairRecord &x = all[m], &y = all[m + 1];
-          const contact::ContactHistory hx{Vec3(x.tangential[0], x.tangential[1], x.tangential[2]),
-                                           Vec3(x.rolling[0], x.rolling[1], x.rolling[2]), x.normal_force};
-          const contact::ContactHistory hy{Vec3(y.tangential[0], y.tangential[1], y.tangential[2]),
-                                           Vec3(y.rolling[0], y.rolling[1], y.rolling[2]), y.normal_force};
-          if (x.touching != y.touching)
+          if (x.touching != y.touching) {
             found.push_back(describe(x) + ": touching on rank " + std::to_string(x.touching ? x.rank : y.rank) + " only");
-          else if (!same_bits(hx, hy))
-            found.push_back(describe(x) + ": history on rank " + std::to_string(x.rank) + " t=" + fmt_vec(hx.tangential) + " r=" +
-                            fmt_vec(hx.rolling) + " != rank " + std::to_string(y.rank) + " t=" + fmt_vec(hy.tangential) + " r=" +
-                            fmt_vec(hy.rolling) + " (normal force " + std::to_string(hx.normal_force) + " vs " +
-                            std::to_string(hy.normal_force) + ")");
+          } else {
+            const std::string differ = history_differences(x, y);
+            if (!differ.empty()) found.push_back(describe(x) + ": history " + differ);
+          }
         }
       }
       m = e;

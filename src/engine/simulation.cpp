@@ -421,9 +421,7 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
     if (!pending_add_.empty()) {
       std::size_t mine = 0;
       for (const auto& s : pending_add_) mine += dec_->owner(dec_->block_of(s.x)) == rank_ ? 1 : 0;
-#define SANDSHOT_RESERVE_FIELD(type, name, unit, meaning) p_.name.reserve(p_.n_local + mine);
-      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_RESERVE_FIELD)
-#undef SANDSHOT_RESERVE_FIELD
+      p_.reserve(p_.n_local + mine);
       records.offset.reserve(p_.n_local + mine + 1);
     }
     for (const auto& s : pending_add_) {

@@ -25,7 +25,6 @@ using namespace h5;
 
 namespace fs = std::filesystem;
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles");
-static_assert(sizeof(contact::ContactHistory) == 7 * sizeof(double), "ContactHistory must be two packed Vec3 and a double");
 
 [[noreturn]] void fail(const std::string& path, const std::string& reason) {
   throw std::runtime_error(path + ": " + reason);
@@ -95,30 +94,6 @@ struct OpenedDataset {
   std::uint64_t checksum = 0;
 };
 
-OpenedDataset open_dataset(const std::string& path, hid_t parent, const std::string& name, H5T_class_t cls,
-                           hsize_t cols, hsize_t rows_expected, bool check_rows = true) {
-  OpenedDataset d;
-  if (H5Lexists(parent, name.c_str(), H5P_DEFAULT) <= 0) fail(path, "missing dataset " + name);
-  d.dset = Handle(H5Dopen2(parent, name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (!d.dset.ok()) fail(path, "cannot open dataset " + name);
-  Handle type(H5Dget_type(d.dset.get()), H5Tclose);
-  if (H5Tget_class(type.get()) != cls) fail(path, "dataset " + name + " has the wrong element type");
-  Handle space(H5Dget_space(d.dset.get()), H5Sclose);
-  const int nd = H5Sget_simple_extent_ndims(space.get());
-  hsize_t dims[2] = {0, 0};
-  if (nd < 1 || nd > 2) fail(path, "dataset " + name + " has rank " + std::to_string(nd));
-  H5Sget_simple_extent_dims(space.get(), dims, nullptr);
-  d.rows = dims[0];
-  d.cols = nd == 2 ? dims[1] : 1;
-  if (d.cols != cols || (check_rows && d.rows != rows_expected))
-    fail(path, "dataset " + name + " has shape " + std::to_string(d.rows) + " x " + std::to_string(d.cols) +
-                   ", expected " + std::to_string(rows_expected) + " x " + std::to_string(cols));
-  if (H5Aexists(d.dset.get(), "checksum") <= 0) fail(path, "dataset " + name + " has no checksum");
-  Handle attr(H5Aopen(d.dset.get(), "checksum", H5P_DEFAULT), H5Aclose);
-  if (H5Aread(attr.get(), H5T_NATIVE_UINT64, &d.checksum) < 0) fail(path, "cannot read the checksum of " + name);
-  return d;
-}
-
 // Read rows [offset, offset + rows) (independent I/O) into out (rows * cols elements).
 template <class T>
 void read_rows(const std::string& path, const std::string& name, const OpenedDataset& d, hsize_t offset, hsize_t rows,
@@ -161,6 +136,38 @@ std::string read_string_attr(const std::string& path, hid_t obj, const char* nam
   const auto end = buf.find('\0');
   if (end != std::string::npos) buf.resize(end);
   return buf;
+}
+
+// Open dataset NAME of PARENT and check its element class, shape and, for a field of the field table, its
+// unit (UNIT: the table's; nullptr: the dataset is not a field).
+OpenedDataset open_dataset(const std::string& path, hid_t parent, const std::string& name, H5T_class_t cls,
+                           hsize_t cols, hsize_t rows_expected, bool check_rows = true, const char* unit = nullptr) {
+  OpenedDataset d;
+  if (H5Lexists(parent, name.c_str(), H5P_DEFAULT) <= 0) fail(path, "missing dataset " + name);
+  d.dset = Handle(H5Dopen2(parent, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!d.dset.ok()) fail(path, "cannot open dataset " + name);
+  Handle type(H5Dget_type(d.dset.get()), H5Tclose);
+  if (H5Tget_class(type.get()) != cls) fail(path, "dataset " + name + " has the wrong element type");
+  Handle space(H5Dget_space(d.dset.get()), H5Sclose);
+  const int nd = H5Sget_simple_extent_ndims(space.get());
+  hsize_t dims[2] = {0, 0};
+  if (nd < 1 || nd > 2) fail(path, "dataset " + name + " has rank " + std::to_string(nd));
+  H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+  d.rows = dims[0];
+  d.cols = nd == 2 ? dims[1] : 1;
+  if (d.cols != cols || (check_rows && d.rows != rows_expected))
+    fail(path, "dataset " + name + " has shape " + std::to_string(d.rows) + " x " + std::to_string(d.cols) +
+                   ", expected " + std::to_string(rows_expected) + " x " + std::to_string(cols));
+  if (unit) {
+    // Read as a string (read_string_attr's checks), so that a file of another unit convention is refused by name.
+    const std::string got = H5Aexists(d.dset.get(), "unit") > 0 ? read_string_attr(path, d.dset.get(), "unit", ("dataset " + name).c_str()) : "";
+    if (got != unit)
+      fail(path, "dataset " + name + " has unit \"" + got + "\", the field table (core/fields.hpp) says \"" + unit + "\"");
+  }
+  if (H5Aexists(d.dset.get(), "checksum") <= 0) fail(path, "dataset " + name + " has no checksum");
+  Handle attr(H5Aopen(d.dset.get(), "checksum", H5P_DEFAULT), H5Aclose);
+  if (H5Aread(attr.get(), H5T_NATIVE_UINT64, &d.checksum) < 0) fail(path, "cannot read the checksum of " + name);
+  return d;
 }
 
 // The case text without the keys a restart may change, as a YAML node.
@@ -317,17 +324,20 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState
     OpenedDataset d;
   };
   std::vector<Item> fields;
-#define SANDSHOT_CKPT_OPEN(type, name, unit, meaning)                                                           \
-  if (std::string_view(#name) != "image_shift")                                                                 \
-    fields.push_back({#name, open_dataset(path, pg.get(), #name, Elem<type>::cls, Elem<type>::cols, n)});
+#define SANDSHOT_CKPT_OPEN(type, name, unit, phases, meaning)                                            \
+  if constexpr (has_phase(phases, in_checkpoint))                                                       \
+    fields.push_back({#name, open_dataset(path, pg.get(), #name, Elem<type>::cls, Elem<type>::cols, n, true, unit)});
   SANDSHOT_PARTICLE_FIELDS(SANDSHOT_CKPT_OPEN)
 #undef SANDSHOT_CKPT_OPEN
   OpenedDataset first = open_dataset(path, hg.get(), "first", H5T_INTEGER, 1, n);
   OpenedDataset owner = open_dataset(path, hg.get(), "owner_id", H5T_INTEGER, 1, m);
   OpenedDataset pkey = open_dataset(path, hg.get(), "partner_key", H5T_INTEGER, 1, m);
-  OpenedDataset tang = open_dataset(path, hg.get(), "tangential", H5T_FLOAT, 3, m);
-  OpenedDataset roll = open_dataset(path, hg.get(), "rolling", H5T_FLOAT, 3, m);
-  OpenedDataset fnorm = open_dataset(path, hg.get(), "normal_force", H5T_FLOAT, 1, m);
+  std::vector<Item> history_fields;
+#define SANDSHOT_CKPT_OPEN_HISTORY(type, name, unit, phases, meaning)                                    \
+  if constexpr (has_phase(phases, in_checkpoint))                                                       \
+    history_fields.push_back({#name, open_dataset(path, hg.get(), #name, Elem<type>::cls, Elem<type>::cols, m, true, unit)});
+  SANDSHOT_HISTORY_FIELDS(SANDSHOT_CKPT_OPEN_HISTORY)
+#undef SANDSHOT_CKPT_OPEN_HISTORY
   H5G_info_t ginfo{};
   H5Gget_info(xg.get(), &ginfo);
   std::vector<Item> extras;
@@ -403,18 +413,19 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState
       return reinterpret_cast<Ptr>(scratch.data());
     };
     std::size_t fi = 0;
-#define SANDSHOT_CKPT_READ(type, name, unit, meaning)                                                              \
-  if (std::string_view(#name) != "image_shift") {                                                                  \
+#define SANDSHOT_CKPT_READ(type, name, unit, phases, meaning)                                                      \
+  if constexpr (has_phase(phases, in_checkpoint)) {                                                                \
     auto* out = rows_of(reinterpret_cast<Elem<type>::scalar*>(p.name.data()), rows, sizeof(type),                      \
                         state != nullptr || std::string_view(#name) == "gid");                                     \
     read_rows(path, #name, fields[fi].d, sh.begin, rows, Elem<type>::h5(), out);                                   \
     sums.push_back(row_checksum(out, static_cast<std::size_t>(rows), Elem<type>::cols * sizeof(Elem<type>::scalar), \
                                 sh.begin));                                                                        \
     ++fi;                                                                                                          \
+  } else {                                                                                                         \
+    std::fill(p.name.begin(), p.name.end(), field_zero<type>());                                                   \
   }
     SANDSHOT_PARTICLE_FIELDS(SANDSHOT_CKPT_READ)
 #undef SANDSHOT_CKPT_READ
-    std::fill(p.image_shift.begin(), p.image_shift.end(), Vec3::Zero());
     // History of exactly these owners: records [first[begin], first[end]) (or M at the end).
     std::vector<std::int64_t> fr(static_cast<std::size_t>(rows) + 1, static_cast<std::int64_t>(m));
     const hsize_t extra_row = sh.end < n ? 1 : 0;
@@ -442,26 +453,20 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState
     auto* keys = rows_of(rec.partner_key.data(), nrec, sizeof(std::int64_t), state != nullptr);
     read_rows(path, "partner_key", pkey, rb, nrec, H5T_NATIVE_INT64, keys);
     sums.push_back(row_checksum(keys, static_cast<std::size_t>(nrec), sizeof(std::int64_t), rb));
-    std::vector<Vec3> t, r;
-    std::vector<double> fn;
-    if (state) {
-      t.resize(static_cast<std::size_t>(nrec));
-      r.resize(static_cast<std::size_t>(nrec));
-      fn.resize(static_cast<std::size_t>(nrec));
-    }
-    auto* tv = rows_of(t.data(), nrec, sizeof(Vec3), state != nullptr);
-    read_rows(path, "tangential", tang, rb, nrec, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(tv));
-    sums.push_back(row_checksum(tv, static_cast<std::size_t>(nrec), sizeof(Vec3), rb));
-    auto* rv = rows_of(r.data(), nrec, sizeof(Vec3), state != nullptr);
-    read_rows(path, "rolling", roll, rb, nrec, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(rv));
-    sums.push_back(row_checksum(rv, static_cast<std::size_t>(nrec), sizeof(Vec3), rb));
-    auto* fv = rows_of(fn.data(), nrec, sizeof(double), state != nullptr);
-    read_rows(path, "normal_force", fnorm, rb, nrec, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(fv));
-    sums.push_back(row_checksum(fv, static_cast<std::size_t>(nrec), sizeof(double), rb));
-    if (state) {
-      rec.history.resize(static_cast<std::size_t>(nrec));
-      for (std::size_t k = 0; k < t.size(); ++k) rec.history[k] = contact::ContactHistory{t[k], r[k], fn[k]};
-    }
+    // Each history field as a column, then into the records (fields a checkpoint does not hold stay zero).
+    if (state) rec.history.assign(static_cast<std::size_t>(nrec), contact::ContactHistory{});
+    std::size_t hf = 0;
+#define SANDSHOT_CKPT_READ_HISTORY(type, name, unit, phases, meaning)                                               \
+  if constexpr (has_phase(phases, in_checkpoint)) {                                                                 \
+    std::vector<type> column(state ? static_cast<std::size_t>(nrec) : 0);                                          \
+    auto* out = rows_of(column.data(), nrec, sizeof(type), state != nullptr);                                      \
+    read_rows(path, #name, history_fields[hf].d, rb, nrec, Elem<type>::h5(), reinterpret_cast<Elem<type>::scalar*>(out)); \
+    sums.push_back(row_checksum(out, static_cast<std::size_t>(nrec), sizeof(type), rb));                           \
+    for (std::size_t k = 0; k < column.size(); ++k) rec.history[k].name = column[k];                               \
+    ++hf;                                                                                                           \
+  }
+    SANDSHOT_HISTORY_FIELDS(SANDSHOT_CKPT_READ_HISTORY)
+#undef SANDSHOT_CKPT_READ_HISTORY
     // Extra state: every rank reads all of it; rank 0's checksum counts.
     for (const auto& e : extras) {
       std::vector<double> v(static_cast<std::size_t>(e.d.rows));
@@ -497,9 +502,12 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState
     expected.push_back(f.d.checksum);
     names.push_back("/particles/" + f.name);
   }
-  for (const auto* d : {&first, &owner, &pkey, &tang, &roll, &fnorm}) expected.push_back(d->checksum);
-  for (const char* nm : {"first", "owner_id", "partner_key", "tangential", "rolling", "normal_force"})
-    names.push_back(std::string("/history/") + nm);
+  for (const auto* d : {&first, &owner, &pkey}) expected.push_back(d->checksum);
+  for (const char* nm : {"first", "owner_id", "partner_key"}) names.push_back(std::string("/history/") + nm);
+  for (const auto& f : history_fields) {
+    expected.push_back(f.d.checksum);
+    names.push_back("/history/" + f.name);
+  }
   for (const auto& e : extras) {
     expected.push_back(e.d.checksum);
     names.push_back("/extra/" + e.name);
@@ -696,34 +704,32 @@ static void write_checkpoint_file(const std::string& path, const SimulationState
   }
   {
     Handle g(H5Gcreate2(file.get(), "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-#define SANDSHOT_CKPT_WRITE(type, name, unit, meaning) \
-  if (std::string_view(#name) != "image_shift") write_field(g.get(), #name, p.name, nl, totals[0], offsets[0], comm, unit, meaning);
+#define SANDSHOT_CKPT_WRITE(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_checkpoint)) write_field(g.get(), #name, p.name, nl, totals[0], offsets[0], comm, unit, meaning);
     SANDSHOT_PARTICLE_FIELDS(SANDSHOT_CKPT_WRITE)
 #undef SANDSHOT_CKPT_WRITE
   }
   {
     Handle g(H5Gcreate2(file.get(), "history", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
     std::vector<std::int64_t> first(nl), owner(static_cast<std::size_t>(nrec));
-    std::vector<Vec3> t(static_cast<std::size_t>(nrec)), r(static_cast<std::size_t>(nrec));
-    std::vector<double> fn(static_cast<std::size_t>(nrec));
     for (std::size_t i = 0; i < nl; ++i) {
       first[i] = static_cast<std::int64_t>(offsets[1]) + rec.offset[i];
       for (Index k = rec.offset[i]; k < rec.offset[i + 1]; ++k) owner[static_cast<std::size_t>(k)] = p.gid[i];
     }
-    for (std::size_t k = 0; k < rec.history.size(); ++k) {
-      t[k] = rec.history[k].tangential;
-      r[k] = rec.history[k].rolling;
-      fn[k] = rec.history[k].normal_force;
-    }
-    write_field(g.get(), "first", first, nl, totals[0], offsets[0], comm);
-    write_field(g.get(), "owner_id", owner, owner.size(), totals[1], offsets[1], comm);
-    write_field(g.get(), "partner_key", rec.partner_key, owner.size(), totals[1], offsets[1], comm);
-    write_field(g.get(), "tangential", t, owner.size(), totals[1], offsets[1], comm, "m",
-                "Mindlin tangential spring displacement of the contact (its force is k_t times it, Coulomb-capped)");
-    write_field(g.get(), "rolling", r, owner.size(), totals[1], offsets[1], comm, "rad",
-                "elastic rolling spring angle of the contact (model C)");
-    write_field(g.get(), "normal_force", fn, owner.size(), totals[1], offsets[1], comm, "N",
-                "normal force of the contact's last step (the implicit dashpot's state)");
+    write_field(g.get(), "first", first, nl, totals[0], offsets[0], comm, "1",
+                "index of particle k's first record (its records end at first[k+1], or at the record count)");
+    write_field(g.get(), "owner_id", owner, owner.size(), totals[1], offsets[1], comm, "1",
+                "gid of the particle that owns the record");
+    write_field(g.get(), "partner_key", rec.partner_key, owner.size(), totals[1], offsets[1], comm, "1",
+                "the contact's other side: a particle's gid, or a wall primitive's key (negative)");
+#define SANDSHOT_CKPT_WRITE_HISTORY(type, name, unit, phases, meaning)                                   \
+  if constexpr (has_phase(phases, in_checkpoint)) {                                                     \
+    std::vector<type> column(rec.history.size());                                                       \
+    for (std::size_t k = 0; k < column.size(); ++k) column[k] = rec.history[k].name;                    \
+    write_field(g.get(), #name, column, owner.size(), totals[1], offsets[1], comm, unit, meaning);      \
+  }
+    SANDSHOT_HISTORY_FIELDS(SANDSHOT_CKPT_WRITE_HISTORY)
+#undef SANDSHOT_CKPT_WRITE_HISTORY
   }
   {
     Handle g(H5Gcreate2(file.get(), "extra", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
@@ -743,14 +749,17 @@ static void write_checkpoint_file(const std::string& path, const SimulationState
     const std::vector<std::int32_t> blocks = {c.blocks[0], c.blocks[1], c.blocks[2]};
     const std::vector<std::int32_t> owners(c.owners.begin(), c.owners.end());
     const auto all = [&](const auto& v) { return me == 0 ? v.size() : std::size_t{0}; };
-    write_field(g.get(), "rank_particles", per_rank, all(per_rank), per_rank.size(), 0, comm);
-    write_field(g.get(), "blocks", blocks, all(blocks), blocks.size(), 0, comm);
-    write_field(g.get(), "owners", owners, all(owners), owners.size(), 0, comm);
-    write_field(g.get(), "min_radius", c.min_radius, all(c.min_radius), c.min_radius.size(), 0, comm);
+    write_field(g.get(), "rank_particles", per_rank, all(per_rank), per_rank.size(), 0, comm, "1",
+                "particles of each rank of the writing run, in file order");
+    write_field(g.get(), "blocks", blocks, all(blocks), blocks.size(), 0, comm, "1", "the block grid of the decomposition");
+    write_field(g.get(), "owners", owners, all(owners), owners.size(), 0, comm, "1", "owner rank of each block");
+    write_field(g.get(), "min_radius", c.min_radius, all(c.min_radius), c.min_radius.size(), 0, comm, "m",
+                "per material, the smallest radius that sized the time step (inf: none)");
+    const char* rebuild_meaning = "each particle's position at the last neighbour rebuild";
     if (have) {
-      write_field(g.get(), "x_at_rebuild", c.x_at_rebuild, nl, totals[0], offsets[0], comm);
+      write_field(g.get(), "x_at_rebuild", c.x_at_rebuild, nl, totals[0], offsets[0], comm, "m", rebuild_meaning);
     } else {
-      write_field(g.get(), "x_at_rebuild", p.x, nl, totals[0], offsets[0], comm);
+      write_field(g.get(), "x_at_rebuild", p.x, nl, totals[0], offsets[0], comm, "m", rebuild_meaning);
     }
     Attributes at;
     at.time = state.time;

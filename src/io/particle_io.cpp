@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <numeric>
 #include <stdexcept>
-#include <string_view>
 #include <vector>
 
 namespace sandshot::io {
@@ -94,12 +93,9 @@ void write_particles_h5(const std::string& path, const ParticleStore& p, double 
   write_string_attr(file.get(), "sandshot_version", SANDSHOT_VERSION);
   write_string_attr(file.get(), "case_text", case_text);
   Handle group(H5Gcreate2(file.get(), "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-  // Every field of the table with its unit and meaning; the global id keeps the name `id` of the
-  // snapshot files that readers (plot scripts, XDMF) know.
-#define SANDSHOT_PARTICLE_FILE_FIELD(type, name, unit, meaning)                                                    \
-  if (std::string_view(#name) != "image_shift")                                                                  \
-    write_field(group.get(), std::string_view(#name) == "gid" ? "id" : #name, p.name, nl, r.total, r.offset, comm, \
-                unit, meaning);
+  // The checkpoint's particle datasets, by the same names, with their units and meanings.
+#define SANDSHOT_PARTICLE_FILE_FIELD(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_checkpoint)) write_field(group.get(), #name, p.name, nl, r.total, r.offset, comm, unit, meaning);
   SANDSHOT_PARTICLE_FIELDS(SANDSHOT_PARTICLE_FILE_FIELD)
 #undef SANDSHOT_PARTICLE_FILE_FIELD
   write_field(group.get(), "rank", std::vector<std::int32_t>(nl, me), nl, r.total, r.offset, comm, "1",

@@ -1,14 +1,17 @@
 #include <sandshot/io/particle_io.hpp>
 #include <sandshot/io/snapshot.hpp>
 
+#include "h5_rows.hpp"
+
 #include <hdf5.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <initializer_list>
 #include <regex>
 #include <sstream>
+#include <string_view>
+#include <vector>
 
 namespace sandshot::io {
 namespace {
@@ -63,13 +66,31 @@ struct AttributeItem {
 };
 
 void attributes(std::ostringstream& o, const std::string& file, const char* group, unsigned long long rows, const char* center,
-                std::initializer_list<AttributeItem> items) {
+                const std::vector<AttributeItem>& items) {
   for (const AttributeItem& a : items) {
     o << "        <Attribute Name=\"" << a.name << "\" AttributeType=\"" << (a.cols == 3 ? "Vector" : "Scalar")
       << "\" Center=\"" << center << "\">\n";
     data_item(o, file, group, rows, a.dataset, a.cols, a.type, a.precision);
     o << "        </Attribute>\n";
   }
+}
+
+// The particles' point arrays: every in_snapshot field of the field table but x (the geometry), named as its
+// dataset, then the owning rank.
+const std::vector<AttributeItem>& particle_arrays() {
+  static const std::vector<AttributeItem> items = [] {
+    std::vector<AttributeItem> out;
+#define SANDSHOT_SNAPSHOT_ARRAY(type, name, unit, phases, meaning)                                                \
+  if constexpr (has_phase(phases, in_snapshot))                                                                 \
+    if (std::string_view(#name) != "x")                                                                         \
+      out.push_back({#name, #name, static_cast<int>(h5::Elem<type>::cols), h5::Elem<type>::cls == H5T_FLOAT ? "Float" : "Int", \
+                     static_cast<int>(sizeof(h5::Elem<type>::scalar))});
+    SANDSHOT_PARTICLE_FIELDS(SANDSHOT_SNAPSHOT_ARRAY)
+#undef SANDSHOT_SNAPSHOT_ARRAY
+    out.push_back({"rank", "rank", 1, "Int", 4});
+    return out;
+  }();
+  return items;
 }
 
 void walls_xdmf(std::ostringstream& o, const WallMesh& m) {
@@ -165,10 +186,7 @@ std::string xdmf_text(const std::vector<SnapshotEntry>& entries, const WallGeome
     o << "        </Topology>\n        <Geometry GeometryType=\"XYZ\">\n";
     data_item(o, e.file, "particles", e.particles, "x", 3, "Float", 8);
     o << "        </Geometry>\n";
-    attributes(o, e.file, "particles", e.particles, "Node",
-               {{"velocity", "v", 3, "Float", 8}, {"spin", "omega", 3, "Float", 8}, {"force", "force", 3, "Float", 8},
-                {"radius", "radius", 1, "Float", 8}, {"mass", "mass", 1, "Float", 8}, {"id", "id", 1, "Int", 8},
-                {"material", "material", 1, "Int", 4}, {"rank", "rank", 1, "Int", 4}});
+    attributes(o, e.file, "particles", e.particles, "Node", particle_arrays());
     o << "      </Grid>\n";
   }
   o << "    </Grid>\n";

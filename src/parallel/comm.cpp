@@ -60,22 +60,11 @@ void exchange(MPI_Comm comm, const std::vector<int>& ranks, std::vector<std::vec
   MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
 }
 
-// Bytes of one particle's fields in a migration message (before its history records).
-constexpr std::size_t migrate_record_bytes() {
-  std::size_t n = 0;
-#define SANDSHOT_SIZE_FIELD(type, name, unit, meaning) n += sizeof(type);
-  SANDSHOT_PARTICLE_FIELDS(SANDSHOT_SIZE_FIELD)
-#undef SANDSHOT_SIZE_FIELD
-  return n;
-}
-// Bytes of one ghost in a ghost-build message: its build fields and its image shift.
-constexpr std::size_t ghost_record_bytes() {
-  std::size_t n = sizeof(Vec3);
-#define SANDSHOT_SIZE_GHOST(name) n += sizeof(decltype(ParticleStore::name)::value_type);
-  SANDSHOT_GHOST_BUILD_FIELDS(SANDSHOT_SIZE_GHOST)
-#undef SANDSHOT_SIZE_GHOST
-  return n;
-}
+// Bytes of one particle's fields in a migration message (before its history records), of one history
+// record (its partner key and fields), and of one ghost in a ghost-build message (its fields and its image shift).
+constexpr std::size_t migrate_record_bytes() { return phase_bytes(kParticleFields, in_migrate); }
+constexpr std::size_t history_record_bytes() { return sizeof(GlobalId) + phase_bytes(kHistoryFields, in_migrate); }
+constexpr std::size_t ghost_record_bytes() { return phase_bytes(kParticleFields, in_ghost) + sizeof(Vec3); }
 
 }  // namespace
 
@@ -111,14 +100,19 @@ MigrateStats Comm::migrate(ParticleStore& p, neighbor::HistoryRecords& records) 
     keep[i] = 0;
     ++stats.sent;
     auto& buf = out[static_cast<std::size_t>(dest)];
-#define SANDSHOT_PUT_FIELD(type, name, unit, meaning) put(buf, p.name[i]);
+#define SANDSHOT_PUT_FIELD(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_migrate)) put(buf, p.name[i]);
     SANDSHOT_PARTICLE_FIELDS(SANDSHOT_PUT_FIELD)
 #undef SANDSHOT_PUT_FIELD
     const auto idx = static_cast<Index>(i);
     put(buf, static_cast<std::uint32_t>(records.count(idx)));
     for (Index r = records.offset[idx]; r < records.offset[idx + 1]; ++r) {
       put(buf, records.partner_key[r]);
-      put(buf, records.history[r]);
+      const contact::ContactHistory& h = records.history[r];
+#define SANDSHOT_PUT_HISTORY(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_migrate)) put(buf, h.name);
+      SANDSHOT_HISTORY_FIELDS(SANDSHOT_PUT_HISTORY)
+#undef SANDSHOT_PUT_HISTORY
     }
   }
   // Keep the records of the particles that stay, in their new local order (nothing to do when all stay).
@@ -155,7 +149,7 @@ MigrateStats Comm::migrate(ParticleStore& p, neighbor::HistoryRecords& records) 
         c += migrate_record_bytes();
         std::uint32_t nrec;
         std::memcpy(&nrec, c, sizeof nrec);
-        c += sizeof nrec + nrec * (sizeof(GlobalId) + sizeof(contact::ContactHistory));
+        c += sizeof nrec + nrec * history_record_bytes();
       }
       p.reserve(p.n_local + arriving);
     }
@@ -163,14 +157,19 @@ MigrateStats Comm::migrate(ParticleStore& p, neighbor::HistoryRecords& records) 
       const std::size_t i = p.n_local;
       p.resize(i + 1);
       p.n_local = i + 1;
-#define SANDSHOT_GET_FIELD(type, name, unit, meaning) p.name[i] = get<type>(cur);
+#define SANDSHOT_GET_FIELD(type, name, unit, phases, meaning) \
+  p.name[i] = has_phase(phases, in_migrate) ? get<type>(cur) : field_zero<type>();
       SANDSHOT_PARTICLE_FIELDS(SANDSHOT_GET_FIELD)
 #undef SANDSHOT_GET_FIELD
-      p.image_shift[i] = Vec3::Zero();
       const auto nrec = get<std::uint32_t>(cur);
       for (std::uint32_t r = 0; r < nrec; ++r) {
         records.partner_key.push_back(get<GlobalId>(cur));
-        records.history.push_back(get<contact::ContactHistory>(cur));
+        contact::ContactHistory h{};
+#define SANDSHOT_GET_HISTORY(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_migrate)) h.name = get<type>(cur);
+        SANDSHOT_HISTORY_FIELDS(SANDSHOT_GET_HISTORY)
+#undef SANDSHOT_GET_HISTORY
+        records.history.push_back(h);
       }
       records.offset.push_back(static_cast<Index>(records.partner_key.size()));
       ++stats.received;
@@ -258,8 +257,9 @@ void Comm::build_ghosts(ParticleStore& p) {
     auto& buf = sbuf[k];
     for (std::size_t m = 0; m < t.index.size(); ++m) {
       const auto i = static_cast<std::size_t>(t.index[m]);
-#define SANDSHOT_PUT_GHOST(name) put(buf, p.name[i]);
-      SANDSHOT_GHOST_BUILD_FIELDS(SANDSHOT_PUT_GHOST)
+#define SANDSHOT_PUT_GHOST(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_ghost)) put(buf, p.name[i]);
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_PUT_GHOST)
 #undef SANDSHOT_PUT_GHOST
       put(buf, t.shift[m]);
     }
@@ -281,12 +281,11 @@ void Comm::build_ghosts(ParticleStore& p) {
     for (std::size_t m = 0; m < self->index.size(); ++m) {
       const auto i = static_cast<std::size_t>(self->index[m]);
       const std::size_t g = base + m;
-#define SANDSHOT_COPY_GHOST(name) p.name[g] = p.name[i];
-      SANDSHOT_GHOST_BUILD_FIELDS(SANDSHOT_COPY_GHOST)
+#define SANDSHOT_COPY_GHOST(type, name, unit, phases, meaning) \
+  p.name[g] = has_phase(phases, in_ghost) ? p.name[i] : field_zero<type>();
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_COPY_GHOST)
 #undef SANDSHOT_COPY_GHOST
       p.image_shift[g] = self->shift[m];
-      p.force[g] = Vec3::Zero();
-      p.torque[g] = Vec3::Zero();
     }
     p.n_ghost += self->index.size();
     recv_rank_.push_back(me);
@@ -304,12 +303,11 @@ void Comm::build_ghosts(ParticleStore& p) {
     while (cur < end) {
       const std::size_t g = p.size();
       p.resize(g + 1);
-#define SANDSHOT_GET_GHOST(name) p.name[g] = get<std::decay_t<decltype(p.name[g])>>(cur);
-      SANDSHOT_GHOST_BUILD_FIELDS(SANDSHOT_GET_GHOST)
+#define SANDSHOT_GET_GHOST(type, name, unit, phases, meaning) \
+  p.name[g] = has_phase(phases, in_ghost) ? get<type>(cur) : field_zero<type>();
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_GET_GHOST)
 #undef SANDSHOT_GET_GHOST
       p.image_shift[g] = get<Vec3>(cur);
-      p.force[g] = Vec3::Zero();
-      p.torque[g] = Vec3::Zero();
       ++p.n_ghost;
       ++count;
     }
@@ -335,8 +333,9 @@ void Comm::update_ghosts(ParticleStore& p) {
     auto& buf = sbuf[k];
     buf.reserve(t.index.size() * ghost_update_bytes_per_particle());
     for (const Index i : t.index) {
-#define SANDSHOT_PUT_UPDATE(name) put(buf, p.name[static_cast<std::size_t>(i)]);
-      SANDSHOT_GHOST_UPDATE_FIELDS(SANDSHOT_PUT_UPDATE)
+#define SANDSHOT_PUT_UPDATE(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_ghost_update)) put(buf, p.name[static_cast<std::size_t>(i)]);
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_PUT_UPDATE)
 #undef SANDSHOT_PUT_UPDATE
     }
   }
@@ -354,8 +353,9 @@ void Comm::update_ghosts(ParticleStore& p) {
         if (t.rank == me)
           for (std::size_t q = 0; q < t.index.size(); ++q, ++g) {
             const auto i = static_cast<std::size_t>(t.index[q]);
-#define SANDSHOT_COPY_UPDATE(name) p.name[g] = p.name[i];
-            SANDSHOT_GHOST_UPDATE_FIELDS(SANDSHOT_COPY_UPDATE)
+#define SANDSHOT_COPY_UPDATE(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_ghost_update)) p.name[g] = p.name[i];
+            SANDSHOT_PARTICLE_FIELDS(SANDSHOT_COPY_UPDATE)
 #undef SANDSHOT_COPY_UPDATE
           }
       continue;
@@ -363,8 +363,9 @@ void Comm::update_ghosts(ParticleStore& p) {
     const auto k = static_cast<std::size_t>(std::lower_bound(ranks.begin(), ranks.end(), recv_rank_[m]) - ranks.begin());
     const char* cur = rbuf[k].data();
     for (std::size_t q = 0; q < recv_count_[m]; ++q, ++g) {
-#define SANDSHOT_GET_UPDATE(name) p.name[g] = get<std::decay_t<decltype(p.name[g])>>(cur);
-      SANDSHOT_GHOST_UPDATE_FIELDS(SANDSHOT_GET_UPDATE)
+#define SANDSHOT_GET_UPDATE(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_ghost_update)) p.name[g] = get<type>(cur);
+      SANDSHOT_PARTICLE_FIELDS(SANDSHOT_GET_UPDATE)
 #undef SANDSHOT_GET_UPDATE
     }
   }

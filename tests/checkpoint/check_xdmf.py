@@ -1,8 +1,9 @@
 """Check OUT/snapshots.xdmf against the snapshot .h5 files and its wall collection against the case
 tests/checkpoint/ckpt_case.yaml (a 2-D box, a piston plane at x = 0.0045 + 0.3 t, a gate plane removed
-at t = 0.0004), and each snapshot file's stamps: every particle dataset's "unit" as the field table
-include/sandshot/core/particles.hpp declares it, the case text, the code version, the format version, time
-and step: usage check_xdmf.py OUT EXPECTED_STEPS SOURCE_DIR."""
+at t = 0.0004), and each snapshot file's stamps: its particle datasets those of the field table
+include/sandshot/core/fields.hpp (field_table.py), each with the table's "unit", the point arrays of the series
+the table's in_snapshot fields, the case text, the code version, the format version, time and step: usage
+check_xdmf.py OUT EXPECTED_STEPS SOURCE_DIR."""
 import os
 import re
 import sys
@@ -11,12 +12,17 @@ import xml.etree.ElementTree as ET
 import h5py
 import yaml
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import field_table  # noqa: E402
+
 out, expected, src = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-# X(type, name, "unit", "meaning") entries of SANDSHOT_PARTICLE_FIELDS; the global id is the dataset `id`.
-table = open(os.path.join(src, "include/sandshot/core/particles.hpp")).read()
-units = {("id" if n == "gid" else n): u for n, u in re.findall(r'X\([^,]+, (\w+), "([^"]*)", "', table)}
-assert len(units) >= 10 and units["x"] == "m" and units["v"] == "m/s", units
-units.pop("image_shift")
+# The in_checkpoint fields of SANDSHOT_PARTICLE_FIELDS are the particle files' datasets, by name; the series'
+# point arrays are the in_snapshot ones but x (the geometry), and the owning rank.
+fields = field_table.particle_fields(src)
+units = {f["name"]: f["unit"] for f in fields if "in_checkpoint" in f["phases"]}
+assert len(units) >= 10 and units["x"] == "m" and units["v"] == "m/s" and "gid" in units, units
+point_arrays = {f["name"] for f in fields if "in_snapshot" in f["phases"] and f["name"] != "x"} | {"rank"}
+history_units = {f["name"]: f["unit"] for f in field_table.history_fields(src)}
 units.update({"rank": "1", "vertex": "1"})
 version = re.search(r'project\(\w+ VERSION ([0-9.]+)', open(os.path.join(src, "CMakeLists.txt")).read()).group(1)
 format_version = int(re.search(r"kCheckpointFormatVersion = (\d+)", open(os.path.join(src, "include/sandshot/io/checkpoint.hpp")).read()).group(1))
@@ -40,7 +46,7 @@ for g in grids:
     assert geo.get("GeometryType") == "XYZ"
     items = [("geometry", geo.find("DataItem")), ("connectivity", conn)] + [(a.get("Name"), a.find("DataItem")) for a in g.findall("Attribute")]
     names = {name for name, _ in items}
-    assert {"geometry", "velocity", "spin", "radius", "id", "rank"} <= names, names
+    assert names == {"geometry", "connectivity"} | point_arrays, f"arrays {sorted(names)}, the field table's {sorted(point_arrays)}"
     for name, item in items:
         dims = tuple(int(d) for d in item.get("Dimensions").split())
         assert dims[0] == n, (name, dims, n)
@@ -71,8 +77,8 @@ for g in grids:
         ids = list(zip(c["id_i"][:], c["id_j"][:]))
         assert len(ids) == m and len(set(ids)) == m, f"{path}: {m} pairs, {len(set(ids))} distinct"
         assert all(i < j for i, j in ids), "id_i < id_j"
-        x = dict(zip(f["particles/id"][:], f["particles/x"][:]))
-        r = dict(zip(f["particles/id"][:], f["particles/radius"][:]))
+        x = dict(zip(f["particles/gid"][:], f["particles/x"][:]))
+        r = dict(zip(f["particles/gid"][:], f["particles/radius"][:]))
         touching = sum(1 for a in x for b in x if a < b and ((x[a] - x[b]) ** 2).sum() < (r[a] + r[b]) ** 2)
         assert m == touching, f"{path}: {m} pairs in /contacts, {touching} touching pairs in /particles"
         ends, conn = c["ends"][:], c["connectivity"][:]
@@ -122,12 +128,14 @@ ckpts = sorted(os.listdir(os.path.join(out, "checkpoints")))
 assert [c for c in ckpts if c.endswith(".h5")], f"no checkpoints in {out}/checkpoints"
 for c in (c for c in ckpts if c.endswith(".h5")):
     with h5py.File(os.path.join(out, "checkpoints", c), "r") as f:
+        assert set(f["particles"]) == set(units) - {"rank", "vertex"}, f"{c}: datasets {sorted(f['particles'])}"
         for ds in f["particles"]:
-            want = units["id" if ds == "gid" else ds]
+            want = units[ds]
             got = f["particles/" + ds].attrs["unit"].decode()
             assert got == want, f"{c}: /particles/{ds} unit {got!r}, the field table says {want!r}"
             assert f["particles/" + ds].attrs["description"].decode(), f"{c}: /particles/{ds} has no description"
-        for ds, want in (("tangential", "m"), ("rolling", "rad"), ("normal_force", "N")):
+        assert history_units and set(history_units) <= set(f["history"]), f"{c}: /history has {sorted(f['history'])}"
+        for ds, want in history_units.items():
             assert f["history/" + ds].attrs["unit"].decode() == want, f"{c}: /history/{ds}"
         st = f["state"].attrs
         assert st["sandshot_version"].decode() == version and int(st["format_version"]) == format_version, c

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Compare two sandshot particle files (final.h5, the particle group of a checkpoint) bit for bit.
 
-    compare_final.py A.h5 B.h5        # exit 0 and "bitwise" when every field of every particle (by id) is equal
+    compare_final.py A.h5 B.h5        # exit 0 and "bitwise" when every field of every particle (by gid) is equal
 
 Prints the fields that differ, with the number of particles and the largest difference.
 """
@@ -16,7 +16,7 @@ def fields(path):
         p = f["particles"]
         out = {k: p[k][()] for k in p.keys() if k != "rank"}
         attrs = {k: np.asarray(f.attrs[k]) for k in ("step", "time") if k in f.attrs}
-    order = np.argsort(out["id"], kind="stable")
+    order = np.argsort(out["gid"], kind="stable")
     return {k: v[order] for k, v in out.items()}, attrs
 
 
@@ -27,8 +27,8 @@ def main():
     for k in ("step", "time"):
         if k in aa and k in ab and aa[k].tobytes() != ab[k].tobytes():
             problems.append(f"{k} {aa[k]} vs {ab[k]}")
-    if len(a["id"]) != len(b["id"]) or not np.array_equal(a["id"], b["id"]):
-        print(f"differ: particle ids ({len(a['id'])} vs {len(b['id'])} particles)")
+    if len(a["gid"]) != len(b["gid"]) or not np.array_equal(a["gid"], b["gid"]):
+        print(f"differ: particle ids ({len(a['gid'])} vs {len(b['gid'])} particles)")
         return 1
     for k in sorted(set(a) | set(b)):
         if k not in a or k not in b:
@@ -40,7 +40,7 @@ def main():
     if problems:
         print("differ: " + "; ".join(problems))
         return 1
-    print(f"bitwise: {len(a['id'])} particles, fields {', '.join(sorted(a))}")
+    print(f"bitwise: {len(a['gid'])} particles, fields {', '.join(sorted(a))}")
     return 0
 
 

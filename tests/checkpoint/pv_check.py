@@ -16,8 +16,14 @@ import h5py
 import numpy as np
 from paraview.simple import ColorBy, GetActiveViewOrCreate, OpenDataFile, ResetCamera, SaveScreenshot, Show, Threshold
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import field_table  # noqa: E402
+
 out, png = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 fails = []
+# The particles' point arrays: the field table's in_snapshot fields but x (the points), and the owning rank.
+SOURCE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+POINT_ARRAYS = {f["name"] for f in field_table.particle_fields(SOURCE) if "in_snapshot" in f["phases"] and f["name"] != "x"} | {"rank"}
 
 
 def check(ok, what):
@@ -77,10 +83,12 @@ def check_time(reader, label, k):
             check(b.GetNumberOfPoints() == n and b.GetNumberOfCells() == n,
                   f"{label} t={t}: particles {b.GetNumberOfPoints()} points / {b.GetNumberOfCells()} cells, expected {n} / {n}")
             pd = arrays(b.GetPointData())
-            want = {"velocity", "spin", "force", "radius", "mass", "id", "material", "rank"}
+            want = POINT_ARRAYS
             check(want <= set(pd), f"{label} t={t}: particle fields {sorted(pd)} lack {sorted(want - set(pd))}")
             if n and want <= set(pd):
-                check(np.array_equal(to_numpy(pd["id"]).astype(np.int64), f["particles/id"][:]), f"{label} t={t}: ids differ")
+                for name in sorted(want):  # every array as the .h5 dataset of its name
+                    check(np.array_equal(to_numpy(pd[name]).reshape(f["particles/" + name].shape), f["particles/" + name][:]),
+                          f"{label} t={t}: {name} differs from /particles/{name}")
                 check(np.allclose(to_numpy(pd["radius"]), f["particles/radius"][:], rtol=0, atol=0),
                       f"{label} t={t}: radii differ")
                 xyz = np.array([b.GetPoint(i) for i in range(n)])
@@ -139,7 +147,7 @@ edges.AmbientColor = edges.DiffuseColor = [0.6, 0.6, 0.6]
 # The Xdmf3 reader's blocks have no names: a threshold on an array each block alone carries picks it out.
 particles = Show(Threshold(Input=reader, Scalars=["POINTS", "radius"], LowerThreshold=0.0, UpperThreshold=1e30), view)
 particles.SetRepresentationType("Points")
-ColorBy(particles, ("POINTS", "velocity", "Magnitude"))
+ColorBy(particles, ("POINTS", "v", "Magnitude"))
 particles.RescaleTransferFunctionToDataRange(True, False)
 particles.PointSize = 6
 particles.RenderPointsAsSpheres = 1

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string_view>
 #include <tuple>
 
@@ -50,8 +51,8 @@ std::string scratch(const std::string& name) {
   return dir;
 }
 
-// Every field of SANDSHOT_PARTICLE_FIELDS (but image_shift) of every particle as raw 8-byte words,
-// sorted by id, on every rank.
+// Every in_checkpoint field of SANDSHOT_PARTICLE_FIELDS of every particle as raw 8-byte words, sorted by
+// id, on every rank.
 using Row = std::vector<std::uint64_t>;
 template <class T>
 void pack(Row& row, const T& v) {
@@ -68,8 +69,8 @@ std::vector<Row> all_fields(const ParticleStore& p) {
   std::size_t width = 0;
   for (std::size_t i = 0; i < p.n_local; ++i) {
     const std::size_t before = flat.size();
-#define PACK(type, name, unit, meaning) \
-  if (std::string_view(#name) != "image_shift") pack(flat, p.name[i]);
+#define PACK(type, name, unit, phases, meaning) \
+  if constexpr (has_phase(phases, in_checkpoint)) pack(flat, p.name[i]);
     SANDSHOT_PARTICLE_FIELDS(PACK)
 #undef PACK
     width = flat.size() - before;
@@ -86,13 +87,13 @@ std::vector<Row> all_fields(const ParticleStore& p) {
   std::vector<Row> rows;
   for (std::size_t k = 0; k + static_cast<std::size_t>(wmax) <= all.size(); k += static_cast<std::size_t>(wmax))
     rows.emplace_back(all.begin() + static_cast<std::ptrdiff_t>(k), all.begin() + static_cast<std::ptrdiff_t>(k) + wmax);
-  // gid is the 16th word (5 Vec3 + radius, mass, inertia = 18 words, then gid); sort by it.
+  // Sorted by gid (its word in a row).
   std::size_t gid_word = 0;
   {
     std::size_t at = 0;
-#define FIND(type, name, unit, meaning)                                      \
+#define FIND(type, name, unit, phases, meaning)                              \
   if (std::string_view(#name) == "gid") gid_word = at;                       \
-  if (std::string_view(#name) != "image_shift") at += std::is_same_v<type, Vec3> ? 3 : 1;
+  if constexpr (has_phase(phases, in_checkpoint)) at += std::is_same_v<type, Vec3> ? 3 : 1;
     SANDSHOT_PARTICLE_FIELDS(FIND)
 #undef FIND
   }
@@ -101,8 +102,10 @@ std::vector<Row> all_fields(const ParticleStore& p) {
 }
 std::vector<Row> all_fields(const engine::Simulation& sim) { return all_fields(sim.particles()); }
 
-// History records of every rank as (owner gid, partner key, 6 raw words), sorted.
-using Rec = std::array<std::uint64_t, 8>;
+// History records of every rank as (owner gid, partner key, then every field of SANDSHOT_HISTORY_FIELDS
+// as raw words: tangential 2-4, rolling 5-7, normal_force 8), sorted.
+constexpr std::size_t kRecordWords = 2 + record_bytes(kHistoryFields) / sizeof(std::uint64_t);
+using Rec = std::array<std::uint64_t, kRecordWords>;
 std::vector<Rec> all_records(const engine::SimulationState& s) {
   std::vector<std::uint64_t> flat;
   for (std::size_t i = 0; i < s.particles.n_local; ++i)
@@ -110,8 +113,10 @@ std::vector<Rec> all_records(const engine::SimulationState& s) {
       Row r;
       pack(r, s.particles.gid[i]);
       pack(r, s.records.partner_key[static_cast<std::size_t>(k)]);
-      pack(r, s.records.history[static_cast<std::size_t>(k)].tangential);
-      pack(r, s.records.history[static_cast<std::size_t>(k)].rolling);
+      const contact::ContactHistory& h = s.records.history[static_cast<std::size_t>(k)];
+#define PACK_HISTORY(type, name, unit, phases, meaning) pack(r, h.name);
+      SANDSHOT_HISTORY_FIELDS(PACK_HISTORY)
+#undef PACK_HISTORY
       flat.insert(flat.end(), r.begin(), r.end());
     }
   const int np = n_ranks();
@@ -121,8 +126,9 @@ std::vector<Rec> all_records(const engine::SimulationState& s) {
   for (int r = 1; r < np; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
   std::vector<std::uint64_t> all(static_cast<std::size_t>(displs.back() + counts.back()));
   MPI_Allgatherv(flat.data(), mine, MPI_UINT64_T, all.data(), counts.data(), displs.data(), MPI_UINT64_T, MPI_COMM_WORLD);
-  std::vector<Rec> out(all.size() / 8);
-  for (std::size_t k = 0; k < out.size(); ++k) std::copy_n(all.begin() + static_cast<std::ptrdiff_t>(8 * k), 8, out[k].begin());
+  std::vector<Rec> out(all.size() / kRecordWords);
+  for (std::size_t k = 0; k < out.size(); ++k)
+    std::copy_n(all.begin() + static_cast<std::ptrdiff_t>(kRecordWords * k), kRecordWords, out[k].begin());
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -541,4 +547,232 @@ TEST(CrossRank, Read) {
   std::vector<Row> ref(got.size(), Row(width));
   for (std::size_t i = 0; i < got.size(); ++i) std::memcpy(ref[i].data(), bytes.data() + i * width * 8, width * 8);
   EXPECT_EQ(mismatches(got, ref), 0u);
+}
+
+// ---- the field table's checkpoint phase -----------------------------------------------------------------
+
+namespace {
+
+// A value for field number FIELD of the entity KEY: distinct per (key, field), never zero.
+template <class T>
+T marker(std::int64_t key, int field) {
+  const double base = 1.0 + 0.5 * static_cast<double>(key) + 1000.0 * field;
+  if constexpr (std::is_same_v<T, Vec3>) return Vec3(base, -base, 0.25 * base);
+  else return static_cast<T>(base);
+}
+
+// Every in_checkpoint particle field but gid (the identity the records refer to) and every history field of
+// STATE set to markers, so that a field a checkpoint drops or mixes up cannot read back equal.
+void mark_every_field(engine::SimulationState& state) {
+  ParticleStore& p = state.particles;
+  for (std::size_t i = 0; i < p.n_local; ++i) {
+    int field = 0;
+#define MARK(type, name, unit, phases, meaning)                                                 \
+  if constexpr (has_phase(phases, in_checkpoint))                                               \
+    if (std::string_view(#name) != "gid") p.name[i] = marker<type>(p.gid[i], field);            \
+  ++field;
+    SANDSHOT_PARTICLE_FIELDS(MARK)
+#undef MARK
+    for (Index k = state.records.offset[i]; k < state.records.offset[i + 1]; ++k) {
+      contact::ContactHistory& h = state.records.history[static_cast<std::size_t>(k)];
+      const std::int64_t key = 1000 * p.gid[i] + (k - state.records.offset[i]);
+      int hfield = 0;
+#define MARK_HISTORY(type, name, unit, phases, meaning) h.name = marker<type>(key, hfield++);
+      SANDSHOT_HISTORY_FIELDS(MARK_HISTORY)
+#undef MARK_HISTORY
+    }
+  }
+}
+
+template <class T>
+bool same_values(const std::vector<T>& a, const std::vector<T>& b, std::size_t n) {
+  if (a.size() < n || b.size() < n) return false;
+  return std::memcmp(static_cast<const void*>(a.data()), static_cast<const void*>(b.data()), n * sizeof(T)) == 0;
+}
+
+// Serial reads of a file on one rank: a string attribute, the members of a group, a dataset's bytes.
+std::string string_attr(hid_t obj, const char* name) {
+  if (H5Aexists(obj, name) <= 0) return "(none)";
+  const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
+  const hid_t t = H5Aget_type(a);
+  std::string buf(H5Tget_size(t), '\0');
+  H5Aread(a, t, buf.data());
+  H5Tclose(t);
+  H5Aclose(a);
+  buf.resize(std::min(buf.size(), buf.find('\0')));
+  return buf;
+}
+std::vector<std::string> members(hid_t file, const char* group) {
+  std::vector<std::string> out;
+  const hid_t g = H5Gopen2(file, group, H5P_DEFAULT);
+  H5G_info_t info{};
+  H5Gget_info(g, &info);
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    const ssize_t len = H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
+    std::string name(static_cast<std::size_t>(len) + 1, '\0');
+    H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(), name.size(), H5P_DEFAULT);
+    name.resize(static_cast<std::size_t>(len));
+    out.push_back(name);
+  }
+  H5Gclose(g);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+std::string dataset_bytes(hid_t file, const std::string& path) {
+  const hid_t d = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
+  const hid_t t = H5Dget_type(d);
+  const hid_t native = H5Tget_native_type(t, H5T_DIR_DEFAULT);
+  std::string buf(static_cast<std::size_t>(H5Dget_storage_size(d)), '\0');
+  if (!buf.empty()) H5Dread(d, native, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data());
+  H5Tclose(native);
+  H5Tclose(t);
+  H5Dclose(d);
+  return buf;
+}
+void set_string_attr(const std::string& file, const std::string& dataset, const char* name, const std::string& value) {
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  const hid_t d = H5Dopen2(f, dataset.c_str(), H5P_DEFAULT);
+  H5Adelete(d, name);
+  const hid_t t = H5Tcopy(H5T_C_S1);
+  H5Tset_size(t, value.size());
+  const hid_t sp = H5Screate(H5S_SCALAR);
+  const hid_t a = H5Acreate2(d, name, t, sp, H5P_DEFAULT, H5P_DEFAULT);
+  EXPECT_GE(H5Awrite(a, t, value.data()), 0);
+  H5Aclose(a);
+  H5Sclose(sp);
+  H5Tclose(t);
+  H5Dclose(d);
+  H5Fclose(f);
+}
+
+std::vector<std::string> names_with(const FieldInfo* begin, const FieldInfo* end, FieldPhase phase) {
+  std::vector<std::string> out;
+  for (const FieldInfo* f = begin; f != end; ++f)
+    if (has_phase(f->phases, phase)) out.emplace_back(f->name);
+  return out;
+}
+
+}  // namespace
+
+// Every in_checkpoint particle field and every history field reads back bitwise, each set to a value of its
+// own (the running case leaves some fields alike for all particles, e.g. material); the fields without the
+// phase read back as zero.
+TEST(Checkpoint, EveryTableFieldRoundTrips) {
+  const auto cfg = load();
+  const std::string dir = scratch("fields");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  sim.run_steps(kN);
+  engine::SimulationState state = sim.export_state();
+  mark_every_field(state);
+  unsigned long records = state.records.partner_key.size(), all_records_count = 0;
+  MPI_Allreduce(&records, &all_records_count, 1, MPI_UNSIGNED_LONG, MPI_SUM, MPI_COMM_WORLD);
+  ASSERT_GT(all_records_count, 0u);
+  const std::string path = dir + "/fields.h5";
+  io::write_checkpoint(path, state, cfg, MPI_COMM_WORLD);
+  const auto back = io::read_checkpoint(path, cfg, MPI_COMM_WORLD);  // the writing rank count: each rank its own rows
+  const std::size_t n = state.particles.n_local;
+  ASSERT_EQ(back.particles.n_local, n);
+#define CHECK_FIELD(type, name, unit, phases, meaning)                                                              \
+  if constexpr (has_phase(phases, in_checkpoint)) {                                                               \
+    EXPECT_TRUE(same_values(back.particles.name, state.particles.name, n)) << "/particles/" #name " differs";      \
+  } else {                                                                                                        \
+    EXPECT_TRUE(same_values(back.particles.name, std::vector<type>(n, field_zero<type>()), n)) << #name " is not zero"; \
+  }
+  SANDSHOT_PARTICLE_FIELDS(CHECK_FIELD)
+#undef CHECK_FIELD
+  ASSERT_EQ(back.records.offset, state.records.offset);
+  ASSERT_EQ(back.records.partner_key, state.records.partner_key);
+  const std::size_t m = state.records.history.size();
+  for (std::size_t k = 0; k < m; ++k) {
+    const auto &a = back.records.history[k], &b = state.records.history[k];
+#define CHECK_HISTORY(type, name, unit, phases, meaning) \
+  EXPECT_EQ(std::memcmp(static_cast<const void*>(&a.name), static_cast<const void*>(&b.name), sizeof(type)), 0) << "/history/" #name " of record " << k;
+    SANDSHOT_HISTORY_FIELDS(CHECK_HISTORY)
+#undef CHECK_HISTORY
+  }
+}
+
+// final.h5 (and every snapshot file: the same writer) has exactly the checkpoint's particle datasets, by the
+// same names, with the same rows, plus rank and vertex; every field dataset of both files carries the table's
+// unit and meaning, and the checkpoint's history datasets theirs.
+TEST(Checkpoint, ParticleFileHasTheCheckpointDatasetsWithUnits) {
+  const auto cfg = load();
+  const std::string dir = scratch("layout");
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  sim.run_steps(kN);
+  engine::SimulationState state = sim.export_state();
+  mark_every_field(state);
+  const std::string ckpt = dir + "/ckpt.h5", final_h5 = dir + "/final.h5";
+  io::write_checkpoint(ckpt, state, cfg, MPI_COMM_WORLD);
+  io::write_particles_h5(final_h5, state.particles, state.time, state.step, cfg.text, MPI_COMM_WORLD);
+  hid_t c = -1, f = -1;
+  if (my_rank() == 0) {
+    c = H5Fopen(ckpt.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    f = H5Fopen(final_h5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    EXPECT_GE(c, 0);
+    EXPECT_GE(f, 0);
+  }
+  if (my_rank() == 0 && c >= 0 && f >= 0) {
+    std::vector<std::string> fields = names_with(std::begin(kParticleFields), std::end(kParticleFields), in_checkpoint);
+    std::sort(fields.begin(), fields.end());
+    EXPECT_EQ(members(c, "particles"), fields);
+    std::vector<std::string> with_rows = fields;
+    with_rows.insert(with_rows.end(), {"rank", "vertex"});
+    std::sort(with_rows.begin(), with_rows.end());
+    EXPECT_EQ(members(f, "particles"), with_rows);
+    for (const FieldInfo& field : kParticleFields) {
+      if (!has_phase(field.phases, in_checkpoint)) continue;
+      const std::string ds = "particles/" + std::string(field.name);
+      for (const hid_t file : {c, f}) {
+        if (H5Lexists(file, ds.c_str(), H5P_DEFAULT) <= 0) continue;  // reported by the member lists
+        const hid_t d = H5Dopen2(file, ds.c_str(), H5P_DEFAULT);
+        EXPECT_EQ(string_attr(d, "unit"), field.unit) << ds << (file == c ? " in the checkpoint" : " in final.h5");
+        EXPECT_EQ(string_attr(d, "description"), field.meaning) << ds;
+        H5Dclose(d);
+      }
+      if (H5Lexists(c, ds.c_str(), H5P_DEFAULT) > 0 && H5Lexists(f, ds.c_str(), H5P_DEFAULT) > 0) {
+        EXPECT_EQ(dataset_bytes(c, ds), dataset_bytes(f, ds)) << ds << ": final.h5 and the checkpoint differ";
+      }
+    }
+    std::vector<std::string> history = names_with(std::begin(kHistoryFields), std::end(kHistoryFields), in_checkpoint);
+    history.insert(history.end(), {"first", "owner_id", "partner_key"});
+    std::sort(history.begin(), history.end());
+    EXPECT_EQ(members(c, "history"), history);
+    for (const FieldInfo& field : kHistoryFields) {
+      const std::string ds = "history/" + std::string(field.name);
+      if (H5Lexists(c, ds.c_str(), H5P_DEFAULT) <= 0) continue;
+      const hid_t d = H5Dopen2(c, ds.c_str(), H5P_DEFAULT);
+      EXPECT_EQ(string_attr(d, "unit"), field.unit) << ds;
+      EXPECT_EQ(string_attr(d, "description"), field.meaning) << ds;
+      H5Dclose(d);
+    }
+    int version = 0;
+    const hid_t a = H5Aopen(f, "format_version", H5P_DEFAULT);
+    H5Aread(a, H5T_NATIVE_INT, &version);
+    H5Aclose(a);
+    EXPECT_EQ(version, io::kCheckpointFormatVersion);
+    H5Fclose(f);
+    H5Fclose(c);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+}
+
+// A field dataset whose unit is not the table's (another convention, an edited file) is refused by name.
+TEST(Checkpoint, FieldOfAnotherUnitIsRefused) {
+  const auto cfg = load();
+  const std::string dir = scratch("units");
+  const std::string good = run_with_checkpoint(cfg, dir, nullptr);
+  const std::vector<std::tuple<std::string, std::string, std::string, std::string>> edits = {
+      {dir + "/radius_mm.h5", "particles/radius", "mm", "dataset radius has unit \"mm\", the field table (core/fields.hpp) says \"m\""},
+      {dir + "/rolling_deg.h5", "history/rolling", "deg", "dataset rolling has unit \"deg\", the field table (core/fields.hpp) says \"rad\""}};
+  if (my_rank() == 0)
+    for (const auto& [file, dataset, unit, why] : edits) {
+      fs::copy_file(good, file, fs::copy_options::overwrite_existing);
+      set_string_attr(file, dataset, "unit", unit);
+    }
+  MPI_Barrier(MPI_COMM_WORLD);
+  for (const auto& [file, dataset, unit, why] : edits) {
+    const std::string msg = error_of([&] { io::read_checkpoint(file, cfg, MPI_COMM_WORLD); });
+    EXPECT_EQ(msg, file + ": " + why) << dataset;
+  }
 }

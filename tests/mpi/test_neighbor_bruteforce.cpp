@@ -267,7 +267,7 @@ TEST(ParticleStorePermute, InPlaceEqualsGather) {
   ASSERT_EQ(p.n_local, n);
   for (std::size_t k = 0; k < n; ++k) {
     const auto o = static_cast<std::size_t>(order[k]);
-#define SANDSHOT_CHECK_FIELD(type, name, unit, meaning) EXPECT_EQ(p.name[k], before.name[o]) << #name << " of " << k;
+#define SANDSHOT_CHECK_FIELD(type, name, unit, phases, meaning) EXPECT_EQ(p.name[k], before.name[o]) << #name << " of " << k;
     SANDSHOT_PARTICLE_FIELDS(SANDSHOT_CHECK_FIELD)
 #undef SANDSHOT_CHECK_FIELD
   }

@@ -1,7 +1,7 @@
 #pragma once
-// Structure-of-arrays particle storage. Every per-particle field is declared once, in
-// SANDSHOT_PARTICLE_FIELDS, with its type, unit and meaning; migration, ghost exchange and
-// checkpoints derive their field lists from it (see parallel/comm.hpp and io/).
+// Structure-of-arrays particle storage. Every per-particle field is declared once, in the field table
+// SANDSHOT_PARTICLE_FIELDS (core/fields.hpp), with its type, unit, phases and meaning.
+#include <sandshot/core/fields.hpp>
 #include <sandshot/core/vec.hpp>
 
 #include <cstddef>
@@ -9,20 +9,6 @@
 #include <vector>
 
 namespace sandshot {
-
-// X(type, name, unit, meaning)
-#define SANDSHOT_PARTICLE_FIELDS(X)                                                              \
-  X(Vec3, x, "m", "position of the centre (owner's wrapped position, also for ghosts)")          \
-  X(Vec3, v, "m/s", "velocity (full step between steps)")                                        \
-  X(Vec3, omega, "rad/s", "angular velocity")                                                    \
-  X(Vec3, force, "N", "total force of the last force evaluation (velocity Verlet needs it)")     \
-  X(Vec3, torque, "N m", "total torque of the last force evaluation")                            \
-  X(Vec3, image_shift, "m", "periodic image offset: a ghost sits at x + image_shift; 0 for locals") \
-  X(double, radius, "m", "radius")                                                               \
-  X(double, mass, "kg", "mass (body_mass: in 2-D a cylinder of thickness 2R unless two_d_body: sphere)") \
-  X(double, inertia, "kg m^2", "moment of inertia (body_inertia: 2/5 m R^2 sphere, 1/2 m R^2 cylinder)") \
-  X(GlobalId, gid, "1", "global id")                                                             \
-  X(std::int32_t, material, "1", "material index")
 
 // The body a 2-D particle stands for (case key `two_d_body`): a cylinder of thickness 2R (default: its
 // areal packing gives the bulk density the seed's rho_2D = 2 sqrt(3) rho_bulk / pi assumes) or a sphere
@@ -41,7 +27,7 @@ inline double body_inertia(int dimension, TwoDBody body, double mass, double r) 
 }
 
 struct ParticleStore {
-#define SANDSHOT_DECLARE_FIELD(type, name, unit, meaning) std::vector<type> name;
+#define SANDSHOT_DECLARE_FIELD(type, name, unit, phases, meaning) std::vector<type> name;
   SANDSHOT_PARTICLE_FIELDS(SANDSHOT_DECLARE_FIELD)
 #undef SANDSHOT_DECLARE_FIELD
 

@@ -3,13 +3,14 @@
 // Every check is collective over the simulation's communicator, gathers compact records of all ranks
 // (MPI_Allgatherv) and returns the same report on every rank, so callers may branch or throw on it.
 //   particles conserved   global count == expected - lost - removed; ids unique across ranks
-//   ghost owners          every ghost's id is a local particle on exactly one rank, its x (and its v,
-//                         omega as sent by the last ghost update) equal the owner's bitwise, its image
-//                         shift is a whole number of periods on periodic axes and zero elsewhere, and
-//                         no rank holds the same (id, shift) ghost twice
+//   ghost owners          every ghost's id is a local particle on exactly one rank, every in_ghost field
+//                         of the field table (core/fields.hpp; v and omega as sent by the last ghost
+//                         update) equals the owner's bitwise, its image shift is a whole number of periods
+//                         on periodic axes and zero elsewhere, and no rank holds the same (id, shift) ghost twice
 //   history symmetry      every touching pair listed on two sides (two ranks, or one rank via a periodic
 //                         image) is listed exactly twice, touching on both sides, with bitwise equal
-//                         ContactHistory; a touching cross pair listed on one side only is a violation
+//                         fields of SANDSHOT_HISTORY_FIELDS; a touching cross pair listed on one side only
+//                         is a violation
 // Switched on with enable_invariant_checks(sim, options) (a hook every `every` steps), or for any run
 // whose environment sets SANDSHOT_CHECK_INVARIANTS=N (check every N steps; see invariant_checks_from_env).
 #include <sandshot/core/vec.hpp>
@@ -35,8 +36,8 @@ struct InvariantReport {
 // `expected` is the number of particles ever inserted (initial plus added).
 InvariantReport check_particles_conserved(const engine::Simulation& sim, std::size_t expected);
 
-// (b) Ghosts: each ghost's owner exists exactly once and the copy equals it bitwise. x is compared as
-// it is. The last ghost update sent the owner's predicted v, omega of the step (Simulation::step), so after
+// (b) Ghosts: each ghost's owner exists exactly once and the copy's in_ghost fields equal the owner's
+// bitwise. x and the fields sent only at the ghost build are compared as they are. The last ghost update sent the owner's predicted v, omega of the step (Simulation::step), so after
 // a step the ghost's v, omega corrected with the owner's half kicks (exactly as Simulation::correct does it)
 // must equal the owner's bitwise; before this object's first step (has_stepped() false: a new or restarted run) they must be equal as they are.
 InvariantReport check_ghost_owners(const engine::Simulation& sim);

@@ -2,14 +2,19 @@
 // Checkpoints: one HDF5 file per checkpoint, written and read collectively with MPI-IO (parallel
 // HDF5), readable on any rank count.
 //
-// Layout (format_version 2; the version is shared with the particle files final.h5 and the snapshots,
-// whose layout, io/particle_io.hpp, is the checkpoint's particle group; 2 added their per-dataset
-// "unit"/"description" attributes, /particles/vertex, the case text, the code version and /contacts):
-//   /particles/<field>   one dataset per field of SANDSHOT_PARTICLE_FIELDS except image_shift, global
-//                        size N (N x 3 for Vec3), rank r's locals at its exclusive-scan offset
+// Layout (format_version 3; the version is shared with the particle files final.h5 and the snapshots,
+// whose /particles group, io/particle_io.hpp, is the checkpoint's, dataset for dataset. 2 added the
+// per-dataset "unit"/"description" attributes, /particles/vertex, the case text, the code version and
+// /contacts; 3 derives every field dataset from the field table, core/fields.hpp: the particle files name
+// the global id `gid` like the checkpoints (2 called it `id` there), the snapshot series names its point
+// arrays as the datasets, and the reader checks each field's "unit" against the table):
+//   /particles/<field>   one dataset per in_checkpoint field of SANDSHOT_PARTICLE_FIELDS, global size N
+//                        (N x 3 for Vec3), rank r's locals at its exclusive-scan offset
 //   /history/owner_id    int64 [M]: gid of the particle that owns the record (records by owner, in
 //                        the particles' file order)
-//   /history/partner_key int64 [M]; /history/tangential, /history/rolling double [M x 3]; /history/normal_force double [M]
+//   /history/partner_key int64 [M]: gid of the partner, or a wall primitive's key (negative)
+//   /history/<field>     one dataset per in_checkpoint field of SANDSHOT_HISTORY_FIELDS, [M] or [M x 3]
+//                        (tangential, rolling: double [M x 3]; normal_force: double [M])
 //   /history/first       int64 [N]: index of particle k's first record (its records end at first[k+1], or M)
 //   /extra/<name>        double [n]: SimulationState::extra (hook state)
 //   /state               attributes time, step, next_id, lost, removed, rebuilds, particles (N),
@@ -25,7 +30,8 @@
 //                        max_radius; input_files: one line "fnv1a64-hex bytes path" per file the case
 //                        reads (STL meshes, LAMMPS data files); attributes_checksum: FNV-1a-64 over the
 //                        names and values of every attribute of /state and /restart
-// Every dataset carries an attribute "checksum" (uint64): the sum modulo 2^64 over its rows of
+// Every dataset but /extra's (a hook's own state) carries the string attributes "unit" and "description";
+// every dataset carries an attribute "checksum" (uint64): the sum modulo 2^64 over its rows of
 // FNV-1a-64(row bytes, seeded with the row index), which is position dependent and can be computed
 // in parallel on any split of the rows; it is verified on read, as is attributes_checksum.
 //
@@ -42,7 +48,7 @@
 
 namespace sandshot::io {
 
-inline constexpr int kCheckpointFormatVersion = 2;
+inline constexpr int kCheckpointFormatVersion = 3;
 
 // Hash (FNV-1a-64) of the resolved case text without the keys a restart may change: time.end,
 // time.steps and the whole output and stop maps.
@@ -79,7 +85,8 @@ struct CheckpointInfo {
 // and checksums (collective: each rank checks a share). Throws std::runtime_error("PATH: reason").
 CheckpointInfo verify_checkpoint(const std::string& path, MPI_Comm comm);
 
-// Read PATH for a run of CONFIG: refuses another format version or another case (by case_hash,
+// Read PATH for a run of CONFIG: refuses another format version, a field whose unit is not the field
+// table's, or another case (by case_hash,
 // naming the keys that differ, or by the contents of the files it reads, naming the file). On the
 // rank count that wrote it each rank gets its own particles back; on another, a contiguous share.
 // Either way with exactly their history records; Simulation(config, comm, state) redistributes them.

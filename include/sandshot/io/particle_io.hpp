@@ -13,10 +13,11 @@
 namespace sandshot::io {
 
 // Write the local particles of every rank into FILE under group "/particles" (collective).
-// Datasets: every field of SANDSHOT_PARTICLE_FIELDS but image_shift (x, v, omega, force, torque: N x 3;
-// radius, mass, inertia: N; the global id as `id`, int64; material, int32), plus rank (int32: the
-// owning rank) and vertex (int64 0..N-1: the row index, the connectivity of the XDMF Polyvertex
-// cells). Each dataset has string attributes "unit" and "description" (from the field table).
+// Datasets: those of a checkpoint's /particles group, by the same names (io/checkpoint.hpp: one per
+// in_checkpoint field of the field table, core/fields.hpp: x, v, omega, force, torque: N x 3; radius,
+// mass, inertia: N; gid, int64; material, int32), plus rank (int32: the owning rank) and vertex (int64
+// 0..N-1: the row index, the connectivity of the XDMF Polyvertex cells). Each dataset has string
+// attributes "unit" and "description" (from the field table).
 // Attributes on the file: time (s), step, case_text (the resolved case), sandshot_version and
 // format_version (io::kCheckpointFormatVersion, shared with the checkpoints' particle group).
 // With `contacts` (each rank's share of a contact network) the file also gets the group /contacts

@@ -1,7 +1,8 @@
 #pragma once
 // Snapshots for visualisation: <out>/snapshots/snap-<step>.h5 (the particle datasets of
-// io::write_particles_h5: x, v, omega, radius, id, rank, ...) and an XDMF 3 time series
-// <out>/snapshots.xdmf (XYZ geometry, attributes pointing into the .h5 files, and a Polyvertex
+// io::write_particles_h5: x, v, omega, radius, gid, rank, ...) and an XDMF 3 time series
+// <out>/snapshots.xdmf (XYZ geometry x, point attributes pointing into the .h5 files: the in_snapshot
+// fields of the field table, core/fields.hpp, named as their datasets, and rank; and a Polyvertex
 // topology with explicit connectivity, /particles/vertex: ParaView's Xdmf3 readers, which it picks
 // for .xdmf, make cells only from a connectivity array, and without cells the default view shows
 // nothing). Data paths are relative to the .xdmf, so an output folder can be moved. The .xdmf is

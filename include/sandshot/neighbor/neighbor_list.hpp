@@ -9,11 +9,22 @@
 
 #include <array>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 namespace sandshot::neighbor {
 
 using contact::ContactHistory;
+
+// The history rows of the field table (core/fields.hpp) are ContactHistory's members, with their types, and
+// all of them: a member the table does not list would be lost by a checkpoint and by a migration.
+#define SANDSHOT_HISTORY_MEMBER(type, name, unit, phases, meaning)                    \
+  static_assert(std::is_same_v<decltype(ContactHistory::name), type>, \
+                "SANDSHOT_HISTORY_FIELDS: " #name " is not a ContactHistory member of this type");
+SANDSHOT_HISTORY_FIELDS(SANDSHOT_HISTORY_MEMBER)
+#undef SANDSHOT_HISTORY_MEMBER
+static_assert(record_bytes(kHistoryFields) == sizeof(ContactHistory),
+              "SANDSHOT_HISTORY_FIELDS does not list every member of ContactHistory");
 
 // Key of a wall primitive in history records (negative, so it never clashes with a particle id).
 inline GlobalId wall_key(int wall, int primitive) {

@@ -1,11 +1,14 @@
 #pragma once
-// All MPI traffic outside I/O. The verbs and the particle fields each one sends:
-//   migrate        every field of SANDSHOT_PARTICLE_FIELDS (but image_shift) + the particle's history records
-//   build_ghosts   SANDSHOT_GHOST_BUILD_FIELDS, once per rebuild, with the image shift of each copy
-//   update_ghosts  SANDSHOT_GHOST_UPDATE_FIELDS, every step
-// There is no reverse accumulation: a pair that straddles ranks is computed on both ranks (each
-// keeps the force on its own particle), so no force travels back. Bytes per ghost per step follow
-// from SANDSHOT_GHOST_UPDATE_FIELDS: 3 x Vec3 = 72 bytes.
+// All MPI traffic outside I/O. The verbs and the fields each one sends, by their phase in the field
+// table (core/fields.hpp):
+//   migrate        the in_migrate fields of SANDSHOT_PARTICLE_FIELDS, then the particle's history records
+//                  (partner key and the in_migrate fields of SANDSHOT_HISTORY_FIELDS)
+//   build_ghosts   the in_ghost fields, once per rebuild, with the image shift of each copy
+//   update_ghosts  the in_ghost_update fields, every step
+// A field a verb does not send is zero on the particle it makes (an arrival, a ghost). There is no
+// reverse accumulation: a pair that straddles ranks is computed on both ranks (each keeps the force on
+// its own particle), so no force travels back. Bytes per ghost per step: ghost_update_bytes_per_particle()
+// (x, v, omega: 3 x Vec3 = 72 bytes).
 #include <sandshot/core/particles.hpp>
 #include <sandshot/neighbor/neighbor_list.hpp>
 #include <sandshot/parallel/decomposition.hpp>
@@ -16,9 +19,6 @@
 #include <vector>
 
 namespace sandshot::parallel {
-
-#define SANDSHOT_GHOST_BUILD_FIELDS(X) X(x) X(v) X(omega) X(radius) X(mass) X(inertia) X(gid) X(material)
-#define SANDSHOT_GHOST_UPDATE_FIELDS(X) X(x) X(v) X(omega)
 
 // What this rank sent, per verb, for the communication model of bench/README.md ("Scaling past this
 // machine"): point-to-point messages and their payload bytes; a collective counts as one message of the
@@ -62,7 +62,7 @@ class Comm {
     ++traffic_.collective.messages;
     traffic_.collective.bytes += bytes;
   }
-  static constexpr std::size_t ghost_update_bytes_per_particle() { return 3 * sizeof(Vec3); }
+  static constexpr std::size_t ghost_update_bytes_per_particle() { return phase_bytes(kParticleFields, in_ghost_update); }
 
  private:
   struct Target {
