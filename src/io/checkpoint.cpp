@@ -245,27 +245,42 @@ bool has_hdf5_signature(const std::string& path) {
   return in.gcount() == 8 && std::memcmp(sig, "\x89HDF\r\n\x1a\n", 8) == 0;
 }
 
-// Open and check a checkpoint; read this rank's share into `state` (if given); verify all checksums.
-CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState* state) {
-  quiet_hdf5();
-  int me = 0, np = 1;
-  MPI_Comm_rank(comm, &me);
-  MPI_Comm_size(comm, &np);
+// A checkpoint opened and checked: its attributes (version, checksum, consistency) and every dataset opened
+// with its shape checked; the same on every rank. Members close in reverse order: datasets, groups, file.
+struct OpenedCheckpoint {
+  struct Item {
+    std::string name;
+    OpenedDataset d;
+  };
+  Handle fapl, file, st, pg, hg, xg, rg;
+  CheckpointInfo info;
+  Attributes at;
+  std::vector<Item> fields, history_fields, extras;
+  OpenedDataset first, owner, pkey;
+  OpenedDataset rank_rows, grid, owner_map, sizing, x_rebuild;
+};
+
+void open_file(const std::string& path, MPI_Comm comm, OpenedCheckpoint& c) {
   std::error_code ec;
   if (!fs::exists(path, ec)) fail(path, "no such file");
   if (!fs::is_regular_file(path, ec)) fail(path, "not a regular file");
   if (fs::file_size(path, ec) == 0) fail(path, "empty file (0 bytes): not a checkpoint");
   if (!has_hdf5_signature(path)) fail(path, "not an HDF5 file (no HDF5 signature): not a sandshot checkpoint");
-  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
-  H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL);
-  Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose);
-  if (!file.ok()) fail(path, "HDF5 cannot open it: truncated or corrupt file");
-  if (H5Lexists(file.get(), "state", H5P_DEFAULT) <= 0) fail(path, "HDF5 file without /state: not a sandshot checkpoint");
-  Handle st(H5Gopen2(file.get(), "state", H5P_DEFAULT), H5Gclose);
-  if (!st.ok()) fail(path, "cannot open /state");
-  CheckpointInfo info;
-  Attributes at;
-  info.format_version = at.format_version = read_attr<int>(path, st.get(), "format_version", H5T_NATIVE_INT);
+  c.fapl = Handle(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  H5Pset_fapl_mpio(c.fapl.get(), comm, MPI_INFO_NULL);
+  c.file = Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, c.fapl.get()), H5Fclose);
+  if (!c.file.ok()) fail(path, "HDF5 cannot open it: truncated or corrupt file");
+  if (H5Lexists(c.file.get(), "state", H5P_DEFAULT) <= 0) fail(path, "HDF5 file without /state: not a sandshot checkpoint");
+  c.st = Handle(H5Gopen2(c.file.get(), "state", H5P_DEFAULT), H5Gclose);
+  if (!c.st.ok()) fail(path, "cannot open /state");
+}
+
+// The attributes of /state and /restart, their checksum and their consistency.
+void read_attributes(const std::string& path, OpenedCheckpoint& c) {
+  CheckpointInfo& info = c.info;
+  Attributes& at = c.at;
+  const hid_t st = c.st.get();
+  info.format_version = at.format_version = read_attr<int>(path, st, "format_version", H5T_NATIVE_INT);
   if (info.format_version != kCheckpointFormatVersion)
     fail(path,
          "checkpoint format version " + std::to_string(info.format_version) + ", this sandshot reads version " +
@@ -273,31 +288,31 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState
              (info.format_version < kCheckpointFormatVersion
                   ? " (written by an older sandshot: finish that run with the version that wrote it, or start afresh)"
                   : " (written by a newer sandshot)"));
-  at.step = read_attr<std::int64_t>(path, st.get(), "step", H5T_NATIVE_INT64);
-  at.time = read_attr<double>(path, st.get(), "time", H5T_NATIVE_DOUBLE);
-  at.particles = read_attr<std::uint64_t>(path, st.get(), "particles", H5T_NATIVE_UINT64);
-  at.records = read_attr<std::uint64_t>(path, st.get(), "records", H5T_NATIVE_UINT64);
-  at.case_hash = read_attr<std::uint64_t>(path, st.get(), "case_hash", H5T_NATIVE_UINT64);
-  at.case_text = read_string_attr(path, st.get(), "case_text");
-  at.next_id = read_attr<std::int64_t>(path, st.get(), "next_id", H5T_NATIVE_INT64);
-  at.lost = read_attr<std::uint64_t>(path, st.get(), "lost", H5T_NATIVE_UINT64);
-  at.removed = read_attr<std::uint64_t>(path, st.get(), "removed", H5T_NATIVE_UINT64);
-  at.rebuilds = read_attr<std::int64_t>(path, st.get(), "rebuilds", H5T_NATIVE_INT64);
+  at.step = read_attr<std::int64_t>(path, st, "step", H5T_NATIVE_INT64);
+  at.time = read_attr<double>(path, st, "time", H5T_NATIVE_DOUBLE);
+  at.particles = read_attr<std::uint64_t>(path, st, "particles", H5T_NATIVE_UINT64);
+  at.records = read_attr<std::uint64_t>(path, st, "records", H5T_NATIVE_UINT64);
+  at.case_hash = read_attr<std::uint64_t>(path, st, "case_hash", H5T_NATIVE_UINT64);
+  at.case_text = read_string_attr(path, st, "case_text");
+  at.next_id = read_attr<std::int64_t>(path, st, "next_id", H5T_NATIVE_INT64);
+  at.lost = read_attr<std::uint64_t>(path, st, "lost", H5T_NATIVE_UINT64);
+  at.removed = read_attr<std::uint64_t>(path, st, "removed", H5T_NATIVE_UINT64);
+  at.rebuilds = read_attr<std::int64_t>(path, st, "rebuilds", H5T_NATIVE_INT64);
   for (const char* g : {"particles", "history", "extra", "restart"})
-    if (H5Lexists(file.get(), g, H5P_DEFAULT) <= 0) fail(path, std::string("missing group /") + g);
-  Handle pg(H5Gopen2(file.get(), "particles", H5P_DEFAULT), H5Gclose);
-  Handle hg(H5Gopen2(file.get(), "history", H5P_DEFAULT), H5Gclose);
-  Handle xg(H5Gopen2(file.get(), "extra", H5P_DEFAULT), H5Gclose);
-  Handle rg(H5Gopen2(file.get(), "restart", H5P_DEFAULT), H5Gclose);
-  at.ranks = read_attr<int>(path, rg.get(), "ranks", H5T_NATIVE_INT, "/restart");
-  at.rebalances = read_attr<std::int64_t>(path, rg.get(), "rebalances", H5T_NATIVE_INT64, "/restart");
-  at.last_imbalance = read_attr<double>(path, rg.get(), "last_imbalance", H5T_NATIVE_DOUBLE, "/restart");
-  at.time_at_rebuild = read_attr<double>(path, rg.get(), "time_at_rebuild", H5T_NATIVE_DOUBLE, "/restart");
-  at.last_rebuild_step = read_attr<std::int64_t>(path, rg.get(), "last_rebuild_step", H5T_NATIVE_INT64, "/restart");
-  at.max_radius = read_attr<double>(path, rg.get(), "max_radius", H5T_NATIVE_DOUBLE, "/restart");
-  at.input_files = read_string_attr(path, rg.get(), "input_files", "/restart");
-  const auto stored_digest =
-      read_attr<std::uint64_t>(path, rg.get(), "attributes_checksum", H5T_NATIVE_UINT64, "/restart");
+    if (H5Lexists(c.file.get(), g, H5P_DEFAULT) <= 0) fail(path, std::string("missing group /") + g);
+  c.pg = Handle(H5Gopen2(c.file.get(), "particles", H5P_DEFAULT), H5Gclose);
+  c.hg = Handle(H5Gopen2(c.file.get(), "history", H5P_DEFAULT), H5Gclose);
+  c.xg = Handle(H5Gopen2(c.file.get(), "extra", H5P_DEFAULT), H5Gclose);
+  c.rg = Handle(H5Gopen2(c.file.get(), "restart", H5P_DEFAULT), H5Gclose);
+  const hid_t rg = c.rg.get();
+  at.ranks = read_attr<int>(path, rg, "ranks", H5T_NATIVE_INT, "/restart");
+  at.rebalances = read_attr<std::int64_t>(path, rg, "rebalances", H5T_NATIVE_INT64, "/restart");
+  at.last_imbalance = read_attr<double>(path, rg, "last_imbalance", H5T_NATIVE_DOUBLE, "/restart");
+  at.time_at_rebuild = read_attr<double>(path, rg, "time_at_rebuild", H5T_NATIVE_DOUBLE, "/restart");
+  at.last_rebuild_step = read_attr<std::int64_t>(path, rg, "last_rebuild_step", H5T_NATIVE_INT64, "/restart");
+  at.max_radius = read_attr<double>(path, rg, "max_radius", H5T_NATIVE_DOUBLE, "/restart");
+  at.input_files = read_string_attr(path, rg, "input_files", "/restart");
+  const auto stored_digest = read_attr<std::uint64_t>(path, rg, "attributes_checksum", H5T_NATIVE_UINT64, "/restart");
   if (stored_digest != at.digest())
     fail(path,
          "checksum mismatch in the attributes of /state and /restart (step, counters, case text: corrupt or edited "
@@ -316,219 +331,274 @@ CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState
   info.case_text = at.case_text;
   info.input_files = at.input_files;
   info.ranks = at.ranks;
+}
 
-  const hsize_t n = info.particles, m = info.records;
-  // Phase 1 (same on every rank): open every dataset and check its shape.
-  struct Item {
-    std::string name;
-    OpenedDataset d;
-  };
-  std::vector<Item> fields;
+// Phase 1 (same on every rank): open every dataset and check its shape.
+void open_datasets(const std::string& path, OpenedCheckpoint& c) {
+  const hsize_t n = c.info.particles, m = c.info.records;
 #define SANDSHOT_CKPT_OPEN(type, name, unit, phases, meaning)                                            \
   if constexpr (has_phase(phases, in_checkpoint))                                                       \
-    fields.push_back({#name, open_dataset(path, pg.get(), #name, Elem<type>::cls, Elem<type>::cols, n, true, unit)});
+    c.fields.push_back({#name, open_dataset(path, c.pg.get(), #name, Elem<type>::cls, Elem<type>::cols, n, true, unit)});
   SANDSHOT_PARTICLE_FIELDS(SANDSHOT_CKPT_OPEN)
 #undef SANDSHOT_CKPT_OPEN
-  OpenedDataset first = open_dataset(path, hg.get(), "first", H5T_INTEGER, 1, n);
-  OpenedDataset owner = open_dataset(path, hg.get(), "owner_id", H5T_INTEGER, 1, m);
-  OpenedDataset pkey = open_dataset(path, hg.get(), "partner_key", H5T_INTEGER, 1, m);
-  std::vector<Item> history_fields;
+  c.first = open_dataset(path, c.hg.get(), "first", H5T_INTEGER, 1, n);
+  c.owner = open_dataset(path, c.hg.get(), "owner_id", H5T_INTEGER, 1, m);
+  c.pkey = open_dataset(path, c.hg.get(), "partner_key", H5T_INTEGER, 1, m);
 #define SANDSHOT_CKPT_OPEN_HISTORY(type, name, unit, phases, meaning)                                    \
   if constexpr (has_phase(phases, in_checkpoint))                                                       \
-    history_fields.push_back({#name, open_dataset(path, hg.get(), #name, Elem<type>::cls, Elem<type>::cols, m, true, unit)});
+    c.history_fields.push_back({#name, open_dataset(path, c.hg.get(), #name, Elem<type>::cls, Elem<type>::cols, m, true, unit)});
   SANDSHOT_HISTORY_FIELDS(SANDSHOT_CKPT_OPEN_HISTORY)
 #undef SANDSHOT_CKPT_OPEN_HISTORY
+  const hid_t xg = c.xg.get();
   H5G_info_t ginfo{};
-  H5Gget_info(xg.get(), &ginfo);
-  std::vector<Item> extras;
+  H5Gget_info(xg, &ginfo);
   for (hsize_t k = 0; k < ginfo.nlinks; ++k) {
-    const ssize_t len = H5Lget_name_by_idx(xg.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
+    const ssize_t len = H5Lget_name_by_idx(xg, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
     if (len < 0) fail(path, "cannot list /extra");
     std::string name(static_cast<std::size_t>(len) + 1, '\0');
-    H5Lget_name_by_idx(xg.get(), ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(), name.size(), H5P_DEFAULT);
+    H5Lget_name_by_idx(xg, ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(), name.size(), H5P_DEFAULT);
     name.resize(static_cast<std::size_t>(len));
-    extras.push_back({name, open_dataset(path, xg.get(), name, H5T_FLOAT, 1, 0, false)});
+    c.extras.push_back({name, open_dataset(path, xg, name, H5T_FLOAT, 1, 0, false)});
   }
-  OpenedDataset rank_rows =
-      open_dataset(path, rg.get(), "rank_particles", H5T_INTEGER, 1, static_cast<hsize_t>(at.ranks));
-  OpenedDataset grid = open_dataset(path, rg.get(), "blocks", H5T_INTEGER, 1, 3);
-  OpenedDataset owner_map = open_dataset(path, rg.get(), "owners", H5T_INTEGER, 1, 0, false);
-  OpenedDataset sizing = open_dataset(path, rg.get(), "min_radius", H5T_FLOAT, 1, 0, false);
-  OpenedDataset x_rebuild = open_dataset(path, rg.get(), "x_at_rebuild", H5T_FLOAT, 3, n);
-  if (owner_map.rows > 200000 || sizing.rows > 100000)
+  const hid_t rg = c.rg.get();
+  c.rank_rows = open_dataset(path, rg, "rank_particles", H5T_INTEGER, 1, static_cast<hsize_t>(c.at.ranks));
+  c.grid = open_dataset(path, rg, "blocks", H5T_INTEGER, 1, 3);
+  c.owner_map = open_dataset(path, rg, "owners", H5T_INTEGER, 1, 0, false);
+  c.sizing = open_dataset(path, rg, "min_radius", H5T_FLOAT, 1, 0, false);
+  c.x_rebuild = open_dataset(path, rg, "x_at_rebuild", H5T_FLOAT, 3, n);
+  if (c.owner_map.rows > 200000 || c.sizing.rows > 100000)
     fail(path, "/restart/owners or /restart/min_radius is implausibly long");
+}
 
-  // Phase 2: read this rank's share, checksum it; errors are agreed on by all ranks.
-  Share sh;
-  std::string error;
-  std::vector<std::uint64_t> sums;
-  SimulationState local;
-  try {
-    // The small /restart datasets, whole on every rank (rank 0's checksums count).
-    std::vector<std::int64_t> per_rank(static_cast<std::size_t>(at.ranks));
-    std::array<std::int32_t, 3> blocks{};
-    std::vector<std::int32_t> owners(static_cast<std::size_t>(owner_map.rows));
+// Phase 2, one rank: read its share into `local` and append the checksum of every dataset read, in the order of
+// expected_checksums(). Verification alone (keep false) keeps only the ids (for the history owner check) and reads
+// every other dataset through one scratch buffer: a checkpoint of a large run must not double the run's memory.
+class ShareReader {
+ public:
+  ShareReader(const std::string& path, const OpenedCheckpoint& c, int me, int np, bool keep)
+      : path_(path), c_(c), me_(me), np_(np), keep_(keep) {}
+
+  std::vector<std::uint64_t> read(SimulationState& local) {
+    read_restart_tables(local);
+    read_particles(local.particles);
+    read_history(local.particles, local.records);
+    read_extra(local);
+    read_continuation(local.continuation);
+    return std::move(sums_);
+  }
+
+ private:
+  template <class T>
+  T* rows_of(T* field_data, hsize_t nrows, std::size_t bytes_per_row, bool keep) {
+    if (keep) return field_data;
+    scratch_.resize((static_cast<std::size_t>(nrows) * bytes_per_row + sizeof(double) - 1) / sizeof(double));
+    return reinterpret_cast<T*>(scratch_.data());
+  }
+
+  // The small /restart datasets, whole on every rank (rank 0's checksums count), and this rank's share: on the
+  // rank count that wrote it, each rank reads back its own rows (the particles it owned).
+  void read_restart_tables(SimulationState& local) {
+    per_rank_.resize(static_cast<std::size_t>(c_.at.ranks));
+    owners_.resize(static_cast<std::size_t>(c_.owner_map.rows));
     auto& cont = local.continuation;
-    cont.min_radius.resize(static_cast<std::size_t>(sizing.rows));
-    read_rows(path, "rank_particles", rank_rows, 0, rank_rows.rows, H5T_NATIVE_INT64, per_rank.data());
-    read_rows(path, "blocks", grid, 0, 3, H5T_NATIVE_INT32, blocks.data());
-    read_rows(path, "owners", owner_map, 0, owner_map.rows, H5T_NATIVE_INT32, owners.data());
-    read_rows(path, "min_radius", sizing, 0, sizing.rows, H5T_NATIVE_DOUBLE, cont.min_radius.data());
-    std::vector<std::uint64_t> restart_sums = {
-        row_checksum(per_rank.data(), per_rank.size(), sizeof(std::int64_t), 0),
-        row_checksum(blocks.data(), blocks.size(), sizeof(std::int32_t), 0),
-        row_checksum(owners.data(), owners.size(), sizeof(std::int32_t), 0),
-        row_checksum(cont.min_radius.data(), cont.min_radius.size(), sizeof(double), 0)};
-    if (me != 0) std::fill(restart_sums.begin(), restart_sums.end(), 0);
-    // On the rank count that wrote it, each rank reads back its own rows (the particles it owned).
+    cont.min_radius.resize(static_cast<std::size_t>(c_.sizing.rows));
+    read_rows(path_, "rank_particles", c_.rank_rows, 0, c_.rank_rows.rows, H5T_NATIVE_INT64, per_rank_.data());
+    read_rows(path_, "blocks", c_.grid, 0, 3, H5T_NATIVE_INT32, blocks_.data());
+    read_rows(path_, "owners", c_.owner_map, 0, c_.owner_map.rows, H5T_NATIVE_INT32, owners_.data());
+    read_rows(path_, "min_radius", c_.sizing, 0, c_.sizing.rows, H5T_NATIVE_DOUBLE, cont.min_radius.data());
+    restart_sums_ = {row_checksum(per_rank_.data(), per_rank_.size(), sizeof(std::int64_t), 0),
+                     row_checksum(blocks_.data(), blocks_.size(), sizeof(std::int32_t), 0),
+                     row_checksum(owners_.data(), owners_.size(), sizeof(std::int32_t), 0),
+                     row_checksum(cont.min_radius.data(), cont.min_radius.size(), sizeof(double), 0)};
+    if (me_ != 0) std::fill(restart_sums_.begin(), restart_sums_.end(), 0);
+    const hsize_t n = c_.info.particles;
     std::uint64_t total = 0;
-    bool own_rows = at.ranks == np;
-    for (const auto c : per_rank) {
-      own_rows = own_rows && c >= 0;
-      total += static_cast<std::uint64_t>(std::max<std::int64_t>(c, 0));
+    bool own_rows = c_.at.ranks == np_;
+    for (const auto count : per_rank_) {
+      own_rows = own_rows && count >= 0;
+      total += static_cast<std::uint64_t>(std::max<std::int64_t>(count, 0));
     }
-    if (total != n) fail(path, "/restart/rank_particles does not add up to the particle count");
-    sh = share_of(n, me, np);
+    if (total != n) fail(path_, "/restart/rank_particles does not add up to the particle count");
+    sh_ = share_of(n, me_, np_);
     if (own_rows) {
       hsize_t begin = 0;
-      for (int r = 0; r < me; ++r) begin += static_cast<hsize_t>(per_rank[static_cast<std::size_t>(r)]);
-      sh = {begin, begin + static_cast<hsize_t>(per_rank[static_cast<std::size_t>(me)])};
+      for (int r = 0; r < me_; ++r) begin += static_cast<hsize_t>(per_rank_[static_cast<std::size_t>(r)]);
+      sh_ = {begin, begin + static_cast<hsize_t>(per_rank_[static_cast<std::size_t>(me_)])};
     }
-    const hsize_t rows = sh.end - sh.begin;
-    // Verification alone (state == nullptr) keeps only the ids (for the history owner check) and reads every other
-    // dataset through one scratch buffer: a checkpoint of a large run must not double the run's memory.
-    ParticleStore& p = local.particles;
-    if (state) {
-      p.resize(static_cast<std::size_t>(rows));
-      p.n_local = static_cast<std::size_t>(rows);
+    rows_ = sh_.end - sh_.begin;
+  }
+
+  void read_particles(ParticleStore& p) {
+    if (keep_) {
+      p.resize(static_cast<std::size_t>(rows_));
+      p.n_local = static_cast<std::size_t>(rows_);
     } else {
-      p.gid.resize(static_cast<std::size_t>(rows));
+      p.gid.resize(static_cast<std::size_t>(rows_));
     }
     p.n_ghost = 0;
-    std::vector<double> scratch;
-    auto rows_of = [&](auto* field_data, hsize_t nrows, std::size_t bytes_per_row, bool keep) {
-      using Ptr = decltype(field_data);
-      if (keep) return field_data;
-      scratch.resize((static_cast<std::size_t>(nrows) * bytes_per_row + sizeof(double) - 1) / sizeof(double));
-      return reinterpret_cast<Ptr>(scratch.data());
-    };
     std::size_t fi = 0;
 #define SANDSHOT_CKPT_READ(type, name, unit, phases, meaning)                                                      \
   if constexpr (has_phase(phases, in_checkpoint)) {                                                                \
-    auto* out = rows_of(reinterpret_cast<Elem<type>::scalar*>(p.name.data()), rows, sizeof(type),                      \
-                        state != nullptr || std::string_view(#name) == "gid");                                     \
-    read_rows(path, #name, fields[fi].d, sh.begin, rows, Elem<type>::h5(), out);                                   \
-    sums.push_back(row_checksum(out, static_cast<std::size_t>(rows), Elem<type>::cols * sizeof(Elem<type>::scalar), \
-                                sh.begin));                                                                        \
+    auto* out = rows_of(reinterpret_cast<Elem<type>::scalar*>(p.name.data()), rows_, sizeof(type),                  \
+                        keep_ || std::string_view(#name) == "gid");                                                \
+    read_rows(path_, #name, c_.fields[fi].d, sh_.begin, rows_, Elem<type>::h5(), out);                             \
+    sums_.push_back(row_checksum(out, static_cast<std::size_t>(rows_), Elem<type>::cols * sizeof(Elem<type>::scalar), \
+                                 sh_.begin));                                                                      \
     ++fi;                                                                                                          \
   } else {                                                                                                         \
     std::fill(p.name.begin(), p.name.end(), field_zero<type>());                                                   \
   }
     SANDSHOT_PARTICLE_FIELDS(SANDSHOT_CKPT_READ)
 #undef SANDSHOT_CKPT_READ
-    // History of exactly these owners: records [first[begin], first[end]) (or M at the end).
-    std::vector<std::int64_t> fr(static_cast<std::size_t>(rows) + 1, static_cast<std::int64_t>(m));
-    const hsize_t extra_row = sh.end < n ? 1 : 0;
-    read_rows(path, "first", first, sh.begin, rows + extra_row, H5T_NATIVE_INT64, fr.data());
-    sums.push_back(row_checksum(fr.data(), static_cast<std::size_t>(rows), sizeof(std::int64_t), sh.begin));
+  }
+
+  // History of exactly these owners: records [first[begin], first[end]) (or M at the end).
+  void read_history(const ParticleStore& p, neighbor::HistoryRecords& rec) {
+    const hsize_t n = c_.info.particles, m = c_.info.records;
+    std::vector<std::int64_t> fr(static_cast<std::size_t>(rows_) + 1, static_cast<std::int64_t>(m));
+    const hsize_t extra_row = sh_.end < n ? 1 : 0;
+    read_rows(path_, "first", c_.first, sh_.begin, rows_ + extra_row, H5T_NATIVE_INT64, fr.data());
+    sums_.push_back(row_checksum(fr.data(), static_cast<std::size_t>(rows_), sizeof(std::int64_t), sh_.begin));
     const std::int64_t r0 = fr.front(), r1 = fr.back();
-    if (r0 < 0 || r1 < r0 || static_cast<hsize_t>(r1) > m) fail(path, "/history/first is inconsistent");
+    if (r0 < 0 || r1 < r0 || static_cast<hsize_t>(r1) > m) fail(path_, "/history/first is inconsistent");
     const auto nrec = static_cast<hsize_t>(r1 - r0);
-    auto& rec = local.records;
-    rec.offset.resize(static_cast<std::size_t>(rows) + 1);
-    for (std::size_t k = 0; k <= rows; ++k) {
+    rec.offset.resize(static_cast<std::size_t>(rows_) + 1);
+    for (std::size_t k = 0; k <= rows_; ++k) {
       rec.offset[k] = static_cast<Index>(fr[k] - r0);
-      if (k > 0 && rec.offset[k] < rec.offset[k - 1]) fail(path, "/history/first is not increasing");
+      if (k > 0 && rec.offset[k] < rec.offset[k - 1]) fail(path_, "/history/first is not increasing");
     }
     std::vector<std::int64_t> owners_of(static_cast<std::size_t>(nrec));
     const auto rb = static_cast<hsize_t>(r0);
-    read_rows(path, "owner_id", owner, rb, nrec, H5T_NATIVE_INT64, owners_of.data());
-    sums.push_back(row_checksum(owners_of.data(), owners_of.size(), sizeof(std::int64_t), rb));
-    for (std::size_t k = 0; k < rows; ++k)
+    read_rows(path_, "owner_id", c_.owner, rb, nrec, H5T_NATIVE_INT64, owners_of.data());
+    sums_.push_back(row_checksum(owners_of.data(), owners_of.size(), sizeof(std::int64_t), rb));
+    for (std::size_t k = 0; k < rows_; ++k)
       for (Index j = rec.offset[k]; j < rec.offset[k + 1]; ++j)
         if (owners_of[static_cast<std::size_t>(j)] != p.gid[k])
-          fail(path, "/history/owner_id does not match the particle ids (record " + std::to_string(rb + static_cast<hsize_t>(j)) + ")");
+          fail(path_, "/history/owner_id does not match the particle ids (record " + std::to_string(rb + static_cast<hsize_t>(j)) + ")");
     owners_of = {};
-    if (state) rec.partner_key.resize(static_cast<std::size_t>(nrec));
-    auto* keys = rows_of(rec.partner_key.data(), nrec, sizeof(std::int64_t), state != nullptr);
-    read_rows(path, "partner_key", pkey, rb, nrec, H5T_NATIVE_INT64, keys);
-    sums.push_back(row_checksum(keys, static_cast<std::size_t>(nrec), sizeof(std::int64_t), rb));
+    if (keep_) rec.partner_key.resize(static_cast<std::size_t>(nrec));
+    auto* keys = rows_of(rec.partner_key.data(), nrec, sizeof(std::int64_t), keep_);
+    read_rows(path_, "partner_key", c_.pkey, rb, nrec, H5T_NATIVE_INT64, keys);
+    sums_.push_back(row_checksum(keys, static_cast<std::size_t>(nrec), sizeof(std::int64_t), rb));
     // Each history field as a column, then into the records (fields a checkpoint does not hold stay zero).
-    if (state) rec.history.assign(static_cast<std::size_t>(nrec), contact::ContactHistory{});
+    if (keep_) rec.history.assign(static_cast<std::size_t>(nrec), contact::ContactHistory{});
     std::size_t hf = 0;
 #define SANDSHOT_CKPT_READ_HISTORY(type, name, unit, phases, meaning)                                               \
   if constexpr (has_phase(phases, in_checkpoint)) {                                                                 \
-    std::vector<type> column(state ? static_cast<std::size_t>(nrec) : 0);                                          \
-    auto* out = rows_of(column.data(), nrec, sizeof(type), state != nullptr);                                      \
-    read_rows(path, #name, history_fields[hf].d, rb, nrec, Elem<type>::h5(), reinterpret_cast<Elem<type>::scalar*>(out)); \
-    sums.push_back(row_checksum(out, static_cast<std::size_t>(nrec), sizeof(type), rb));                           \
+    std::vector<type> column(keep_ ? static_cast<std::size_t>(nrec) : 0);                                          \
+    auto* out = rows_of(column.data(), nrec, sizeof(type), keep_);                                                 \
+    read_rows(path_, #name, c_.history_fields[hf].d, rb, nrec, Elem<type>::h5(), reinterpret_cast<Elem<type>::scalar*>(out)); \
+    sums_.push_back(row_checksum(out, static_cast<std::size_t>(nrec), sizeof(type), rb));                          \
     for (std::size_t k = 0; k < column.size(); ++k) rec.history[k].name = column[k];                               \
     ++hf;                                                                                                           \
   }
     SANDSHOT_HISTORY_FIELDS(SANDSHOT_CKPT_READ_HISTORY)
 #undef SANDSHOT_CKPT_READ_HISTORY
-    // Extra state: every rank reads all of it; rank 0's checksum counts.
-    for (const auto& e : extras) {
+  }
+
+  // Extra state: every rank reads all of it; rank 0's checksum counts.
+  void read_extra(SimulationState& local) {
+    for (const auto& e : c_.extras) {
       std::vector<double> v(static_cast<std::size_t>(e.d.rows));
-      read_rows(path, e.name, e.d, 0, e.d.rows, H5T_NATIVE_DOUBLE, v.data());
-      sums.push_back(me == 0 ? row_checksum(v.data(), v.size(), sizeof(double), 0) : 0);
+      read_rows(path_, e.name, e.d, 0, e.d.rows, H5T_NATIVE_DOUBLE, v.data());
+      sums_.push_back(me_ == 0 ? row_checksum(v.data(), v.size(), sizeof(double), 0) : 0);
       local.extra[e.name] = std::move(v);
     }
-    // Positions at the last rebuild, this rank's rows.
-    if (state) cont.x_at_rebuild.resize(static_cast<std::size_t>(rows));
-    auto* xr = rows_of(cont.x_at_rebuild.data(), rows, sizeof(Vec3), state != nullptr);
-    read_rows(path, "x_at_rebuild", x_rebuild, sh.begin, rows, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(xr));
-    sums.insert(sums.end(), restart_sums.begin(), restart_sums.end());
-    sums.push_back(row_checksum(xr, static_cast<std::size_t>(rows), sizeof(Vec3), sh.begin));
+  }
+
+  // Positions at the last rebuild (this rank's rows) and the rest of the continuation.
+  void read_continuation(ContinuationState& cont) {
+    if (keep_) cont.x_at_rebuild.resize(static_cast<std::size_t>(rows_));
+    auto* xr = rows_of(cont.x_at_rebuild.data(), rows_, sizeof(Vec3), keep_);
+    read_rows(path_, "x_at_rebuild", c_.x_rebuild, sh_.begin, rows_, H5T_NATIVE_DOUBLE, reinterpret_cast<double*>(xr));
+    sums_.insert(sums_.end(), restart_sums_.begin(), restart_sums_.end());
+    sums_.push_back(row_checksum(xr, static_cast<std::size_t>(rows_), sizeof(Vec3), sh_.begin));
+    const Attributes& at = c_.at;
     cont.present = true;
     cont.ranks = at.ranks;
-    cont.blocks = {blocks[0], blocks[1], blocks[2]};
-    cont.owners.assign(owners.begin(), owners.end());
+    cont.blocks = {blocks_[0], blocks_[1], blocks_[2]};
+    cont.owners.assign(owners_.begin(), owners_.end());
     cont.rebalances = static_cast<long>(at.rebalances);
     cont.last_imbalance = at.last_imbalance;
     cont.time_at_rebuild = at.time_at_rebuild;
     cont.last_rebuild_step = static_cast<long>(at.last_rebuild_step);
     cont.max_radius = at.max_radius;
+  }
+
+  const std::string& path_;
+  const OpenedCheckpoint& c_;
+  int me_, np_;
+  bool keep_;
+  Share sh_;
+  hsize_t rows_ = 0;
+  std::vector<double> scratch_;
+  std::vector<std::uint64_t> sums_, restart_sums_;
+  std::vector<std::int64_t> per_rank_;
+  std::array<std::int32_t, 3> blocks_{};
+  std::vector<std::int32_t> owners_;
+};
+
+// The stored checksum of every dataset and its name, in the order ShareReader appends its sums.
+void expected_checksums(const OpenedCheckpoint& c, std::vector<std::uint64_t>& expected, std::vector<std::string>& names) {
+  for (const auto& f : c.fields) {
+    expected.push_back(f.d.checksum);
+    names.push_back("/particles/" + f.name);
+  }
+  for (const auto* d : {&c.first, &c.owner, &c.pkey}) expected.push_back(d->checksum);
+  for (const char* nm : {"first", "owner_id", "partner_key"}) names.push_back(std::string("/history/") + nm);
+  for (const auto& f : c.history_fields) {
+    expected.push_back(f.d.checksum);
+    names.push_back("/history/" + f.name);
+  }
+  for (const auto& e : c.extras) {
+    expected.push_back(e.d.checksum);
+    names.push_back("/extra/" + e.name);
+  }
+  for (const auto* d : {&c.rank_rows, &c.grid, &c.owner_map, &c.sizing, &c.x_rebuild}) expected.push_back(d->checksum);
+  for (const char* nm : {"rank_particles", "blocks", "owners", "min_radius", "x_at_rebuild"})
+    names.push_back(std::string("/restart/") + nm);
+}
+
+// Open and check a checkpoint; read this rank's share into `state` (if given); verify all checksums.
+CheckpointInfo read_impl(const std::string& path, MPI_Comm comm, SimulationState* state) {
+  quiet_hdf5();
+  int me = 0, np = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &np);
+  OpenedCheckpoint c;
+  open_file(path, comm, c);
+  read_attributes(path, c);
+  open_datasets(path, c);
+
+  // Phase 2: read this rank's share, checksum it; errors are agreed on by all ranks.
+  std::string error;
+  std::vector<std::uint64_t> sums;
+  SimulationState local;
+  try {
+    sums = ShareReader(path, c, me, np, state != nullptr).read(local);
   } catch (const std::exception& e) {
     error = e.what();
   }
   int bad = error.empty() ? 0 : 1, any_bad = 0;
   MPI_Allreduce(&bad, &any_bad, 1, MPI_INT, MPI_MAX, comm);
   if (any_bad) throw std::runtime_error(error.empty() ? path + ": read failed on another rank (truncated or corrupt file?)" : error);
-  // Compare checksums.
   std::vector<std::uint64_t> expected;
   std::vector<std::string> names;
-  for (const auto& f : fields) {
-    expected.push_back(f.d.checksum);
-    names.push_back("/particles/" + f.name);
-  }
-  for (const auto* d : {&first, &owner, &pkey}) expected.push_back(d->checksum);
-  for (const char* nm : {"first", "owner_id", "partner_key"}) names.push_back(std::string("/history/") + nm);
-  for (const auto& f : history_fields) {
-    expected.push_back(f.d.checksum);
-    names.push_back("/history/" + f.name);
-  }
-  for (const auto& e : extras) {
-    expected.push_back(e.d.checksum);
-    names.push_back("/extra/" + e.name);
-  }
-  for (const auto* d : {&rank_rows, &grid, &owner_map, &sizing, &x_rebuild}) expected.push_back(d->checksum);
-  for (const char* nm : {"rank_particles", "blocks", "owners", "min_radius", "x_at_rebuild"})
-    names.push_back(std::string("/restart/") + nm);
+  expected_checksums(c, expected, names);
   std::vector<std::uint64_t> total(sums.size());
   MPI_Allreduce(sums.data(), total.data(), static_cast<int>(sums.size()), MPI_UINT64_T, MPI_SUM, comm);
   for (std::size_t k = 0; k < total.size(); ++k)
     if (total[k] != expected[k]) fail(path, "checksum mismatch in " + names[k] + " (corrupt file)");
   if (state) {
-    local.time = info.time;
-    local.step = info.step;
-    local.next_id = static_cast<GlobalId>(at.next_id);
-    local.lost = static_cast<std::size_t>(at.lost);
-    local.removed = static_cast<std::size_t>(at.removed);
-    local.rebuilds = static_cast<long>(at.rebuilds);
+    local.time = c.info.time;
+    local.step = c.info.step;
+    local.next_id = static_cast<GlobalId>(c.at.next_id);
+    local.lost = static_cast<std::size_t>(c.at.lost);
+    local.removed = static_cast<std::size_t>(c.at.removed);
+    local.rebuilds = static_cast<long>(c.at.rebuilds);
     *state = std::move(local);
   }
-  return info;
+  return c.info;
 }
 
 // "hash bytes path" lines by path.
