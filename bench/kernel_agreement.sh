@@ -3,18 +3,21 @@
 # STEPS steps (default 2000) with pair_kernel simd and scalar, then the final states are compared particle
 # by particle (by id): max |dx| / R, max |dv|, max |domega| and the number of particles whose position,
 # velocity or spin differ in any bit. With --baseline EXE it compares instead the binary with EXE (both with
-# the SIMD kernel): a change that should leave every trajectory as it was, checked bit for bit.
-#   bench/kernel_agreement.sh [--steps N] [--ranks P] [--out DIR] [--baseline EXE]   (SANDSHOT_EXE overrides the binary)
+# the SIMD kernel, or both with the kernel --kernel names): a change that should leave every trajectory as it
+# was, checked bit for bit.
+#   bench/kernel_agreement.sh [--steps N] [--ranks P] [--out DIR] [--baseline EXE [--kernel simd|scalar]]
+#   (SANDSHOT_EXE overrides the binary)
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 exe=${SANDSHOT_EXE:-$here/../build/release/sandshot}
-steps=2000 ranks=1 out='' baseline=''
+steps=2000 ranks=1 out='' baseline='' baseline_kernel=simd
 while [ $# -gt 0 ]; do
   case $1 in
     --steps) steps=$2; shift 2 ;;
     --ranks) ranks=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --baseline) baseline=$2; shift 2 ;;
+    --kernel) baseline_kernel=$2; shift 2 ;;
     *) echo "kernel_agreement.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -30,7 +33,7 @@ for cs in bed32k pour50k; do
   esac
   for k in simd scalar; do
     run_exe=$exe kernel=$k
-    [ -n "$baseline" ] && kernel=simd && [ "$k" = scalar ] && run_exe=$baseline
+    [ -n "$baseline" ] && kernel=$baseline_kernel && [ "$k" = scalar ] && run_exe=$baseline
     mpirun -np "$ranks" --oversubscribe "$run_exe" run "$here/sandshot/$deck" --quiet --out "$out/$cs-$k" \
       --set "particles.0.file=$data/$cs.data" --set "domain.hi=$box" --set "time.steps=$steps" \
       --set output.timed_from_step=0 --set output.final_state=true --set "pair_kernel=$kernel"

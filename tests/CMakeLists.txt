@@ -14,6 +14,7 @@ add_executable(sandshot_unit_tests
   unit/test_lammps_data.cpp
   unit/test_contact_law.cpp
   unit/test_contact_batch.cpp
+  unit/test_contact_slots.cpp
   unit/test_diagnose_analysis.cpp
   unit/test_diagnose_stats.cpp
   unit/test_filling_probes.cpp

@@ -1,8 +1,9 @@
 // The batched contact law (contact_batch.hpp), compiled once per instruction set by Highway's
-// foreach_target and dispatched at run time. Each block below mirrors a line of
-// contact::evaluate_with (hertz_mindlin.hpp) or of the engine's pair geometry
-// (Simulation::pair_forces) with the same operations in the same order, so that every lane is
-// bitwise the scalar law: keep the two in step when either changes.
+// foreach_target and dispatched at run time. Each block below mirrors a slot of the scalar law
+// (hertz_mindlin.hpp: PairLaw::pair_geometry, HertzNormal::force, NormalDamping::visco_elastic,
+// MindlinTangential::force, RollingResistance::torque, as contact::evaluate_with calls them) with the
+// same operations in the same order, so that every lane is bitwise the scalar law: keep the two in
+// step when either changes.
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "contact/contact_batch.cpp"
 #include <hwy/foreach_target.h>  // must come before highway.h
@@ -92,7 +93,7 @@ void EvaluatePairBatch(const LawTable& laws, const BatchOptions& opt, ContactBat
     const V friction = law_coefficient(d, laws.friction, uniform, law_index);
     const V pulloff_per_radius = law_coefficient(d, laws.pulloff_per_radius, uniform, law_index);
 
-    // Pair geometry (Simulation::pair_forces).
+    // Pair geometry (PairLaw::pair_geometry).
     const V3 dv = load3(d, b.dx, b.dy, b.dz, l);
     const V ra = hn::Load(d, b.radius_i + l), rb = hn::Load(d, b.radius_j + l);
     const V rsum = ra + rb;
@@ -111,7 +112,7 @@ void EvaluatePairBatch(const LawTable& laws, const BatchOptions& opt, ContactBat
     const V3 omega_j = load3(d, b.wjx, b.wjy, b.wjz, l);
     const auto touching = overlap > zero;
 
-    // Normal (evaluate_with).
+    // Normal (HertzNormal::force) and damping (NormalDamping::visco_elastic).
     const V contact_radius = hn::Sqrt(r_eq * overlap);
     const V hertz = hn::Set(d, 4.0 / 3.0) * e_eq * contact_radius * overlap;
     const V sqrt_ma = hn::Sqrt(m_eq * contact_radius);
@@ -135,7 +136,7 @@ void EvaluatePairBatch(const LawTable& laws, const BatchOptions& opt, ContactBat
       default: limit = hertz; break;
     }
 
-    // Tangential.
+    // Tangential (MindlinTangential::force).
     const V kt = hn::Set(d, 8.0) * g_eq * contact_radius;
     const V gamma_t = damping_t * sqrt_ma;
     V3 spring = rotate_into_plane(d, load3(d, b.tx, b.ty, b.tz, l), n);
@@ -154,7 +155,7 @@ void EvaluatePairBatch(const LawTable& laws, const BatchOptions& opt, ContactBat
     V3 torque_j = scale(hn::Neg(radius_j), n_cross_ft);
     V3 angle = load3(d, b.rx, b.ry, b.rz, l);
 
-    if (opt.rolling) {
+    if (opt.rolling) {  // RollingResistance::torque
       const V mu_r = law_coefficient(d, laws.rolling_friction, uniform, law_index);
       const auto rolls = mu_r > zero;
       if (!hn::AllFalse(d, rolls)) {

@@ -64,6 +64,46 @@ double normal_damping_coefficient(double restitution, const ModelOptions& opt) {
   return opt.damping == DampingRule::tool ? tool_damping_coefficient(restitution) : damping_for_restitution(restitution, opt.tension);
 }
 
+NormalDamping NormalDamping::make(double restitution, const ModelOptions& opt, const HertzNormal& normal) {
+  NormalDamping d;
+  d.damping_normal = normal_damping_coefficient(restitution, opt);
+  d.damping_normal_scaled = d.damping_normal * std::sqrt(4.0 / 3.0 * normal.e_eq);
+  d.tension = opt.tension;
+  return d;
+}
+
+MindlinTangential MindlinTangential::make(const Material& a, const Material& b, const PairInput& in,
+                                          const ModelOptions& opt, const NormalDamping& damping) {
+  MindlinTangential t;
+  const double na = a.poisson_ratio, nb = b.poisson_ratio;
+  t.g_eq = 1.0 / (2 * (2 - na) * (1 + na) / a.youngs_modulus + 2 * (2 - nb) * (1 + nb) / b.youngs_modulus);
+  // Same form as the normal dashpot with the tangential stiffness: EDEM/LIGGGHTS write both as
+  // 2 sqrt(5/6) beta sqrt(m S); our normal alpha sqrt(m K_n) delta^(1/4) equals alpha sqrt(2/3) sqrt(m S_n).
+  t.damping_tangential = in.tangential_damping ? damping.damping_normal * std::sqrt(2.0 / 3.0) : 0.0;
+  t.damping_tangential_scaled = t.damping_tangential * std::sqrt(8.0 * t.g_eq);
+  t.friction = in.friction;
+  t.limit_force = opt.limit_force;
+  return t;
+}
+
+RollingResistance RollingResistance::make(const PairInput& in, const ModelOptions& opt) {
+  RollingResistance r;
+  r.rolling_friction = in.rolling_friction;
+  r.rolling_damping_ratio = in.rolling_damping_ratio;
+  r.rolling_model = opt.rolling_model;
+  r.rolling_limiter = opt.rolling_limiter;
+  r.rolling_radius = opt.rolling_radius;
+  return r;
+}
+
+Cohesion Cohesion::make(const PairInput& in, const ModelOptions& opt) {
+  Cohesion c;
+  c.pulloff_per_radius = 1.5 * M_PI * in.cohesion_energy;
+  c.bridge_range = in.bridge_range;
+  c.pulloff_radius = opt.pulloff_radius;
+  return c;
+}
+
 PairLaw PairLaw::make(const Material& a, const Material& b, const PairInput& in, const ModelOptions& opt) {
   for (const Material* m : {&a, &b}) {
     if (!(m->youngs_modulus > 0)) throw std::invalid_argument("Young's modulus must be > 0");
@@ -75,26 +115,15 @@ PairLaw PairLaw::make(const Material& a, const Material& b, const PairInput& in,
   if (!(in.cohesion_energy >= 0.0)) throw std::invalid_argument("cohesion energy must be >= 0");
   if (!(in.bridge_range >= 0.0)) throw std::invalid_argument("bridge range must be >= 0");
   if (!(in.rolling_damping_ratio >= 0.0)) throw std::invalid_argument("rolling damping ratio must be >= 0");
-  PairLaw law;
-  const double na = a.poisson_ratio, nb = b.poisson_ratio;
-  law.e_eq = 1.0 / ((1 - na * na) / a.youngs_modulus + (1 - nb * nb) / b.youngs_modulus);
-  law.g_eq = 1.0 / (2 * (2 - na) * (1 + na) / a.youngs_modulus + 2 * (2 - nb) * (1 + nb) / b.youngs_modulus);
-  law.tension = opt.tension;
-  law.limit_force = opt.limit_force;
   if (!(opt.rolling_limiter >= 0.0)) throw std::invalid_argument("rolling limiter must be >= 0");
-  law.damping_normal = normal_damping_coefficient(in.restitution, opt);
-  law.rolling_model = opt.rolling_model;
-  law.rolling_limiter = opt.rolling_limiter;
-  // Same form as the normal dashpot with the tangential stiffness: EDEM/LIGGGHTS write both as
-  // 2 sqrt(5/6) beta sqrt(m S); our normal alpha sqrt(m K_n) delta^(1/4) equals alpha sqrt(2/3) sqrt(m S_n).
-  law.damping_tangential = in.tangential_damping ? law.damping_normal * std::sqrt(2.0 / 3.0) : 0.0;
-  law.damping_normal_scaled = law.damping_normal * std::sqrt(4.0 / 3.0 * law.e_eq);
-  law.damping_tangential_scaled = law.damping_tangential * std::sqrt(8.0 * law.g_eq);
-  law.friction = in.friction;
-  law.rolling_friction = in.rolling_friction;
-  law.rolling_damping_ratio = in.rolling_damping_ratio;
-  law.pulloff_per_radius = 1.5 * M_PI * in.cohesion_energy;
-  law.bridge_range = in.bridge_range;
+  PairLaw law;
+  HertzNormal& normal = law;
+  normal = HertzNormal::between(a, b);
+  NormalDamping& damping = law;
+  damping = NormalDamping::make(in.restitution, opt, normal);
+  static_cast<MindlinTangential&>(law) = MindlinTangential::make(a, b, in, opt, damping);
+  static_cast<RollingResistance&>(law) = RollingResistance::make(in, opt);
+  static_cast<Cohesion&>(law) = Cohesion::make(in, opt);
   return law;
 }
 

@@ -239,19 +239,14 @@ void Simulation::setup_common(const std::vector<ParticleSeed>& seeds) {
     throw io::ConfigError(config_.file + buf);
   }
   skin_ = config_.neighbor.skin > 0 ? config_.neighbor.skin : 0.2 * r_min;
-  // Reach beyond contact: the largest liquid-bridge rupture gap, bridge_range x R_eq, with R_eq at most
-  // R_max (a wall) and R_max / 2 for a pair (conservatively R_max for both). Widens the neighbour cutoff
-  // and, through the decomposition's cutoff, the ghost layer.
+  // Reach beyond contact: the largest of the laws' reaches (a liquid bridge's rupture gap), taken at
+  // R_eq = R_max (a wall's; a pair's is at most R_max / 2, so conservatively R_max for both). Widens the
+  // neighbour cutoff and, through the decomposition's cutoff, the ghost layer.
   range_ = 0.0;
-  bridging_ = false;
-  rolling_ = false;
-  for (const auto& l : laws_) {
-    if (l.rolling_friction > 0.0) rolling_ = true;
-    if (l.bridge_range > 0.0) {
-      bridging_ = true;
-      range_ = std::max(range_, l.bridge_range * r_max_);
-    }
-  }
+  for (const auto& l : laws_) range_ = std::max(range_, l.reach(r_max_));
+  const auto features = contact::Features::of(laws_);
+  rolling_ = features.rolling;
+  bridging_ = features.bridge;
   if (config_.effects.air_drag.enabled && config_.effects.air_drag.field.kind == "darcy") {
     try {
       darcy_gas_ = std::make_shared<effects::DarcyGas>(config_.effects.air_drag, config_.domain, dimension_, comm_);
@@ -847,10 +842,10 @@ void Simulation::sum_pair_contributions() {
 template <contact::Features F>
 SANDSHOT_ALWAYS_INLINE contact::ContactForce Simulation::pair_contact(std::size_t a, std::size_t b, const Vec3& d, double r2,
                                                contact::ContactHistory& hist) const {
-  const auto g = contact::pair_geometry(d, r2, p_.radius[a], p_.radius[b], inv_mass_[a], inv_mass_[b],
-                                        inv_contact_inertia_[a], inv_contact_inertia_[b], p_.v[a] - p_.v[b], p_.omega[a],
-                                        p_.omega[b], config_.model.pulloff_radius, config_.model.rolling_radius);
-  return contact::evaluate_with<F>(law(p_.material[a], p_.material[b]), g, hist, limits_.chosen);
+  const contact::PairLaw& l = law(p_.material[a], p_.material[b]);
+  const auto g = l.pair_geometry(d, r2, p_.radius[a], p_.radius[b], inv_mass_[a], inv_mass_[b], inv_contact_inertia_[a],
+                                 inv_contact_inertia_[b], p_.v[a] - p_.v[b], p_.omega[a], p_.omega[b]);
+  return contact::evaluate_with<F>(l, g, hist, limits_.chosen);
 }
 
 template <bool Deterministic, contact::Features F>
@@ -873,10 +868,10 @@ void Simulation::pair_forces() {
       const double ra = p_.radius[a], rb = p_.radius[b];
       if (r2 >= rsum * rsum) {
         pairs_.release(static_cast<std::size_t>(k));
-        // Apart: only a liquid bridge (gap below bridge_range x R_eq) acts; evaluate() gives its pull.
+        // Apart: only a law that reaches beyond contact (a liquid bridge) acts; evaluate() gives its pull.
         bool bridged = false;
         if (F.bridge) {
-          const double reach = rsum + law(p_.material[a], p_.material[b]).bridge_range * (ra * rb / rsum);
+          const double reach = rsum + law(p_.material[a], p_.material[b]).reach(ra * rb / rsum);
           bridged = r2 < reach * reach;
         }
         if (!bridged) {
@@ -967,7 +962,7 @@ void Simulation::pair_forces_batched() {
       if (r2 >= rsum * rsum) {
         bool bridged = false;
         if (F.bridge) {
-          const double reach = rsum + law(p_.material[i], p_.material[j]).bridge_range * (ri * rj / rsum);
+          const double reach = rsum + law(p_.material[i], p_.material[j]).reach(ri * rj / rsum);
           bridged = r2 < reach * reach;
         }
         if (!bridged) {
@@ -1002,7 +997,6 @@ template <contact::Features F>
 void Simulation::wall_forces() {
   const double dt = limits_.chosen;
   const auto& walls = walls_.walls();
-  contact::PairGeometry g;
   Vec3 seen_point[16];
   int seen_wall[16];
   for (std::size_t i = 0; i < p_.n_local; ++i) {
@@ -1020,8 +1014,8 @@ void Simulation::wall_forces() {
       const double r = p_.radius[i];
       const double overlap = r - cp.distance;
       const auto& pw_law = law(p_.material[i], wall.material);
-      // Apart (overlap <= 0): only a liquid bridge within bridge_range x R (wall R_eq = R) acts.
-      if (overlap <= 0 && !(pw_law.bridge_range > 0 && -overlap < pw_law.bridge_range * r)) {
+      // Apart (overlap <= 0): only a law that reaches this far beyond contact acts (a wall's R_eq is R).
+      if (overlap <= 0 && !(pw_law.beyond_contact() && -overlap < pw_law.reach(r))) {
         hist = contact::ContactHistory{};
         continue;
       }
@@ -1037,19 +1031,8 @@ void Simulation::wall_forces() {
         seen_point[seen] = cp.point;
         seen_wall[seen++] = wall_list_.wall[ku];
       }
-      const double m = p_.mass[i];
-      g.normal = cp.normal;
-      g.overlap = overlap;
-      g.radius_i = cp.distance;  // the contact point lies on the (rigid) wall surface
-      g.radius_j = 0;
-      g.r_eq = r;
-      g.r_pulloff = r;
-      g.r_roll = r;
-      g.m_eq = m;
-      g.i_eq = p_.inertia[i] + m * r * r;
-      g.v_rel = p_.v[i] - wall.velocity;
-      g.omega_i = p_.omega[i];
-      g.omega_j = Vec3::Zero();
+      const auto g = pw_law.wall_geometry(cp.normal, overlap, cp.distance, r, p_.mass[i], p_.inertia[i],
+                                          p_.v[i] - wall.velocity, p_.omega[i]);
       if (overlap > overlap_limit_ * r)
         note_overlap(p_.gid[i], -1 - static_cast<GlobalId>(wall_list_.wall[ku]), overlap / r);
       const auto res = contact::evaluate_with<F>(pw_law, g, hist, dt);

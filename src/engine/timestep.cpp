@@ -19,35 +19,21 @@ TimestepLimits timestep_limits(const io::CaseConfig& c, const std::vector<std::p
     lim.rayleigh = std::min(lim.rayleigh, M_PI * r * std::sqrt(m.density / g) / (0.1631 * m.poisson_ratio + 0.8766));
     lim.travel = std::min(lim.travel, r / (10 * v));
     const double mass = body_mass(c.dimension, c.two_d_body, m.density, r);
-    // Against an equal particle and against each wall material (rigid-ish wall: R_eq = R, m_eq = m).
-    auto hertz_duration = [v](double e_eq, double r_eq, double m_eq) {
-      const double dmax = std::pow(15 * m_eq * v * v / (16 * e_eq * std::sqrt(r_eq)), 0.4);
-      return 2.94326 * dmax / v;
-    };
-    // The dashpot gamma = alpha sqrt(m K) delta^(1/4) is integrated explicitly: stable below 2 m/gamma.
-    // Taken at the undamped peak overlap (the deepest the contact gets), with a safety factor of 2.
-    auto damping_time = [v, &c](double e_eq, double r_eq, double m_eq, double restitution) {
-      const double alpha = contact::normal_damping_coefficient(restitution, c.model);
-      if (alpha <= 0) return std::numeric_limits<double>::infinity();
-      const double k = 4.0 / 3.0 * e_eq * std::sqrt(r_eq);
-      const double dmax = std::pow(15 * m_eq * v * v / (16 * e_eq * std::sqrt(r_eq)), 0.4);
-      return m_eq / (alpha * std::sqrt(m_eq * k) * std::pow(dmax, 0.25));
-    };
-    const double epp = 1.0 / (2 * (1 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus);
-    lim.collision = std::min(lim.collision, hertz_duration(epp, r / 2, mass / 2));
+    // The contact law's time scales, against an equal particle (R_eq = R/2, m_eq = m/2) and against each
+    // wall material (rigid-ish wall: R_eq = R, m_eq = m): the elastic Hertz duration for every pair that
+    // can meet, the dashpot's m_eq / gamma_n for the pairs with an interaction.
     const std::string& name = c.materials[static_cast<std::size_t>(mi)].name;
-    for (const auto& inter : c.interactions)
-      if (inter.a == name && inter.b == name)
-        lim.damping = std::min(lim.damping, damping_time(epp, r / 2, mass / 2, inter.input.restitution));
+    const auto consider = [&](const std::string& other_name, const contact::Material& other, double r_eq,
+                              double m_eq) {
+      lim.collision = std::min(lim.collision, contact::HertzNormal::between(m, other).collision_time(r_eq, m_eq, v));
+      if (const auto* inter = c.interaction(name, other_name))
+        lim.damping = std::min(lim.damping,
+                               contact::PairLaw::make(m, other, inter->input, c.model).dashpot_time(r_eq, m_eq, v));
+    };
+    consider(name, m, r / 2, mass / 2);
     for (const auto& w : c.walls) {
-      const auto& wm = c.materials[static_cast<std::size_t>(w.wall.material)].material;
-      const double epw = 1.0 / ((1 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus +
-                                (1 - wm.poisson_ratio * wm.poisson_ratio) / wm.youngs_modulus);
-      lim.collision = std::min(lim.collision, hertz_duration(epw, r, mass));
-      const std::string& wname = c.materials[static_cast<std::size_t>(w.wall.material)].name;
-      for (const auto& inter : c.interactions)
-        if ((inter.a == name && inter.b == wname) || (inter.b == name && inter.a == wname))
-          lim.damping = std::min(lim.damping, damping_time(epw, r, mass, inter.input.restitution));
+      const auto& wall_material = c.materials[static_cast<std::size_t>(w.wall.material)];
+      consider(wall_material.name, wall_material.material, r, mass);
     }
   }
   lim.limit = std::min({lim.rayleigh * c.time.dt_fraction_rayleigh, lim.collision / c.time.collision_steps, lim.travel,

@@ -1,6 +1,7 @@
 #pragma once
 // Time-step limits (seed Section 3.6): Rayleigh wave time, Hertz collision duration at the case's
-// largest expected impact speed, and ten steps to travel one radius at that speed.
+// largest expected impact speed, and ten steps to travel one radius at that speed. The collision and
+// dashpot times are the contact law's (contact::PairLaw::collision_time, dashpot_time).
 #include <sandshot/io/config.hpp>
 
 namespace sandshot::engine {
