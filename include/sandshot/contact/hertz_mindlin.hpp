@@ -181,8 +181,9 @@ inline double bridge_force(double pulloff, double gap, double rupture_gap) {
 
 // ---------------------------------------------------------------------------------------------------
 // The sub-model slots (LAMMPS GRANULAR's structure: a granular model composed of normal, damping,
-// tangential, rolling and twisting sub-models, each declaring its history size and whether it acts
-// beyond contact). Here the five slots are normal, damping, tangential, rolling and cohesion. Each is a
+// tangential, rolling, twisting and heat sub-models, each declaring its history size and whether it acts
+// beyond contact). Here the five slots are normal, damping, tangential, rolling and cohesion (LAMMPS
+// folds cohesion into its JKR and DMT normal models; ours is a constant pull-off and a bridge). Each is a
 // small value type holding its per-pair coefficients and its model-form choice (an option of
 // `contact`, uniform over a case), and declares
 //   history_size()  doubles per contact it keeps across steps (its part of ContactHistory), and
