@@ -1,4 +1,5 @@
 #include <sandshot/cases/sources.hpp>
+#include <sandshot/contact/hertz_mindlin.hpp>
 #include <sandshot/parallel/allgather.hpp>
 #include <sandshot/parallel/collectives.hpp>
 
@@ -261,12 +262,13 @@ void SlotSource::size_layers(const io::CaseConfig& case_config) {
   // a 2 % R overlap: the noisy stream's collisions with the hold stay below that, while a stopped
   // stream ahead, which the hold would ram ever deeper, crosses it within a few steps.
   const auto& m = case_config.materials.at(static_cast<std::size_t>(material_)).material;
-  const double e_star = m.youngs_modulus / (2 * (1 - m.poisson_ratio * m.poisson_ratio)), r_star = 0.5 * R;
+  const auto grains = contact::HertzNormal::between(m, m);  // the contact law's E*, grain on grain
+  const double r_star = 0.5 * R;
   const double along = c_.along_truncate > 0 ? c_.along_truncate : 3 * c_.along_sd;
   const double v_noise = std::sqrt(along * along + 2 * c_.across_max * c_.across_max);
-  const double mass = 4.0 / 3.0 * M_PI * R * R * R * m.density;
-  const double peak_overlap = std::pow(15 * mass * v_noise * v_noise / (16 * e_star * std::sqrt(r_star)), 0.4);
-  const auto hertz = [&](double overlap) { return 4.0 / 3.0 * e_star * std::sqrt(r_star) * std::pow(overlap, 1.5); };
+  const double mass = 4.0 / 3.0 * M_PI * R * R * R * m.density;  // the held grain does not move: m_eq = m
+  const double peak_overlap = grains.peak_overlap(r_star, mass, v_noise);
+  const auto hertz = [&](double overlap) { return grains.stiffness(r_star) * std::pow(overlap, 1.5); };
   release_force_ = std::max(1.5 * hertz(peak_overlap), hertz(0.02 * R));
 }
 
