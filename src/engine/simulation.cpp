@@ -901,8 +901,10 @@ void Simulation::pair_forces() {
 // The pair loop of pair_forces with the law evaluated in SIMD batches (contact_batch.hpp): the same pairs
 // in the same order, each contact's result bitwise the scalar law's, and the results summed in list
 // order, so the forces are bitwise those of pair_forces.
+// Aligned to a cache line: the step's hottest loop is in here, and where the linker happens to place it moved
+// its speed by 2-3 % with the machine code unchanged.
 template <bool Deterministic, contact::Features F>
-void Simulation::pair_forces_batched() {
+[[gnu::aligned(64)]] void Simulation::pair_forces_batched() {
   const std::size_t n_local = p_.n_local;
   if constexpr (Deterministic) {
     pair_force_.resize(pairs_.size());
