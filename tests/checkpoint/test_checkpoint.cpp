@@ -584,6 +584,15 @@ void mark_every_field(engine::SimulationState& state) {
   }
 }
 
+// The case's state after kN steps with every field marked (mark_every_field).
+engine::SimulationState marked_state(const io::CaseConfig& cfg) {
+  engine::Simulation sim(cfg, MPI_COMM_WORLD);
+  sim.run_steps(kN);
+  engine::SimulationState state = sim.export_state();
+  mark_every_field(state);
+  return state;
+}
+
 template <class T>
 bool same_values(const std::vector<T>& a, const std::vector<T>& b, std::size_t n) {
   if (a.size() < n || b.size() < n) return false;
@@ -660,10 +669,7 @@ std::vector<std::string> names_with(const FieldInfo* begin, const FieldInfo* end
 TEST(Checkpoint, EveryTableFieldRoundTrips) {
   const auto cfg = load();
   const std::string dir = scratch("fields");
-  engine::Simulation sim(cfg, MPI_COMM_WORLD);
-  sim.run_steps(kN);
-  engine::SimulationState state = sim.export_state();
-  mark_every_field(state);
+  engine::SimulationState state = marked_state(cfg);
   unsigned long records = state.records.partner_key.size(), all_records_count = 0;
   MPI_Allreduce(&records, &all_records_count, 1, MPI_UNSIGNED_LONG, MPI_SUM, MPI_COMM_WORLD);
   ASSERT_GT(all_records_count, 0u);
@@ -698,10 +704,7 @@ TEST(Checkpoint, EveryTableFieldRoundTrips) {
 TEST(Checkpoint, ParticleFileHasTheCheckpointDatasetsWithUnits) {
   const auto cfg = load();
   const std::string dir = scratch("layout");
-  engine::Simulation sim(cfg, MPI_COMM_WORLD);
-  sim.run_steps(kN);
-  engine::SimulationState state = sim.export_state();
-  mark_every_field(state);
+  engine::SimulationState state = marked_state(cfg);
   const std::string ckpt = dir + "/ckpt.h5", final_h5 = dir + "/final.h5";
   io::write_checkpoint(ckpt, state, cfg, MPI_COMM_WORLD);
   io::write_particles_h5(final_h5, state.particles, state.time, state.step, cfg.text, MPI_COMM_WORLD);
