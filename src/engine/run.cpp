@@ -320,10 +320,12 @@ void step_loop(const io::CaseConfig& config, const RunOptions& options, Simulati
   const long timed_from = std::max(std::min(out.timed_from_step, total), start_step);
   const double t_start = now();
   stopped_during_setup(sim, start, checkpoints, thermo, summary, comm);
+  PhaseTimes before_timed = sim.phase_times();
   for (long k = sim.step_count(); k < total && !summary.interrupted; ++k) {
     if (sim.step_count() == timed_from) {
       parallel::barrier(comm);
       t_timed = now();
+      before_timed = sim.phase_times();
     }
     int stop_signal = 0;
     const char* why = checkpoints.due_after_next_step(sim, stop_signal);
@@ -353,11 +355,17 @@ void step_loop(const io::CaseConfig& config, const RunOptions& options, Simulati
   summary.steps = sim.step_count();
   summary.timed_steps = std::max(0L, sim.step_count() - timed_from);
   summary.loop_seconds = t_end - (timed_from > start_step ? t_timed : t_start);
+  const PhaseTimes& after = sim.phase_times();
+  if (summary.timed_steps == 0) before_timed = after;  // the run ended before its timed window began
+  summary.timed_phases = {after.pairs - before_timed.pairs,         after.walls - before_timed.walls,
+                          after.neighbor - before_timed.neighbor,   after.comm - before_timed.comm,
+                          after.integrate - before_timed.integrate, after.other - before_timed.other};
 }
 
-// Phase breakdown (max over ranks) in LAMMPS's "Section | min | avg | max | %varavg | %total" form.
+// Phase breakdown (max over ranks) in LAMMPS's "Section | min | avg | max | %varavg | %total" form, over the
+// timed steps as the loop time: the set-up's list build and a rebalance in the warm-up are not in it.
 void log_phase_times(io::ThermoLog& thermo, const Simulation& sim, const RunSummary& summary, MPI_Comm comm) {
-  const auto& pt = sim.phase_times();
+  const auto& pt = summary.timed_phases;
   // Walls and integration count as "Modify", as LAMMPS counts its wall and integrator fixes.
   constexpr int kPhases = 5;
   const double phases[kPhases] = {pt.pairs, pt.neighbor, pt.comm, pt.walls + pt.integrate, pt.other};

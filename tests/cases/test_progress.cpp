@@ -5,6 +5,7 @@
 // clock's shape without the machine's noise): the stop time estimated from the fill fraction, and the ETA,
 // from a quarter to nine tenths of the run.
 #include <sandshot/cases/standard_hooks.hpp>
+#include <sandshot/engine/run.hpp>
 #include <sandshot/engine/simulation.hpp>
 #include <sandshot/io/config.hpp>
 #include <sandshot/io/thermo.hpp>
@@ -14,6 +15,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -146,3 +148,41 @@ TEST(Eta, GrowingFillingCase) {
 }
 
 }  // namespace
+
+// The log's phase breakdown covers the steps that the loop time covers (output.timed_from_step), as the
+// peers' breakdowns do: the set-up's first list build and the warm-up are not in it.
+TEST(PhaseBreakdown, CoversOnlyTheTimedSteps) {
+  const std::string text = R"(
+dimension: 2
+domain: {lo: [0, 0], hi: [0.1, 0.5]}
+time: {steps: 200, dt: 1.0e-4, force_dt: true}
+materials:
+  sand: {youngs_modulus: 1.0e7, poisson_ratio: 0.3, density: 2500}
+interactions:
+  - {materials: [sand, sand], restitution: 0.5, friction: 0.5}
+particles:
+  - {type: lattice, material: sand, radius: 0.002, region: {lo: [0.01, 0.01], hi: [0.09, 0.2]}, spacing: 0.0041}
+output: {thermo_every: 100000, final_state: false}
+)";
+  int ranks = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  const auto run = [&](long timed_from) {
+    auto cfg = io::parse_case(text, "breakdown.yaml");
+    cfg.output.timed_from_step = timed_from;
+    engine::RunOptions opt;
+    opt.quiet = true;
+    opt.overwrite = true;
+    opt.out_dir = (std::filesystem::temp_directory_path() / ("sandshot-breakdown-test-" + std::to_string(ranks))).string();
+    return engine::run_case(cfg, opt, MPI_COMM_WORLD);
+  };
+  // No timed step: nothing may be counted, although the set-up built the lists.
+  const auto none = run(200);
+  EXPECT_EQ(none.timed_steps, 0);
+  EXPECT_EQ(none.timed_phases.total(), 0.0);
+  EXPECT_EQ(none.timed_phases.neighbor, 0.0);
+  // Half the steps timed: the phases are inside the loop time and not empty.
+  const auto half = run(100);
+  EXPECT_EQ(half.timed_steps, 100);
+  EXPECT_GT(half.timed_phases.pairs, 0.0);
+  EXPECT_LE(half.timed_phases.total(), half.loop_seconds * 1.0001);
+}

@@ -23,6 +23,7 @@ struct RunSummary {
   long steps = 0;
   double loop_seconds = 0;     // wall time of the timed steps (after output.timed_from_step)
   long timed_steps = 0;
+  PhaseTimes timed_phases;     // phase times of the timed steps only, as loop_seconds (set-up and warm-up left out)
   std::size_t particles = 0;
   std::size_t lost = 0;
   std::size_t removed = 0;
