@@ -42,16 +42,13 @@ ModelOptions model_preset(const std::string& name) {
   }
   if (name == "paper_calibrated") {
     // The model forms that bring the paper's calibrated pile to its measured height (cases/results/sand_pile.md):
-    // the tool's rolling lever (R for equal spheres) and, in 2-D, a sphere's body (model_preset_two_d_body).
+    // the tool's rolling lever (R for equal spheres) and the tool's damping coefficient under the clipped
+    // normal force; the rolling spring (model C) stays, as model A's chatter keeps a pile from coming to rest.
     o.rolling_radius = RollingRadius::harmonic;
+    o.damping = DampingRule::tool;
     return o;
   }
   throw std::invalid_argument("unknown contact model preset '" + name + "'");
-}
-
-TwoDBody model_preset_two_d_body(const std::string& name) {
-  (void)model_preset(name);  // the same refusal of an unknown name
-  return name == "paper_calibrated" ? TwoDBody::sphere : TwoDBody::cylinder;
 }
 
 double tool_damping_coefficient(double restitution) {

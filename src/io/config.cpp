@@ -121,12 +121,7 @@ bool CaseParser::base_sections(const Map& root, CaseConfig& cfg) {
   });
   base_ok = section([&] { cfg.materials = materials(root.need("materials")); }) && base_ok;
   section([&] {
-    if (auto v = root.get("contact")) {
-      cfg.model = model(*v);
-      // A preset may imply the 2-D body; an explicit two_d_body wins, and 3-D particles are spheres anyway.
-      if (!contact_preset_.empty() && dim_ == 2 && !root.get("two_d_body"))
-        cfg.two_d_body = contact::model_preset_two_d_body(contact_preset_);
-    }
+    if (auto v = root.get("contact")) cfg.model = model(*v);
   });
   return base_ok;
 }

@@ -345,15 +345,17 @@ TEST(ConfigParse, ContactModelFormOptions) {
                {{"contact.rolling_limit", "0.1"}});
   // two_d_body is a 2-D key.
   expect_error(kCase, "two_d_body", {"applies to dimension: 2 only"}, {{"two_d_body", "sphere"}});
-  // paper_calibrated implies the sphere body in 2-D; an explicit two_d_body beside it wins; 3-D takes the preset.
+  // A preset sets contact keys only: the 2-D body stays the case's; 3-D takes the preset as 2-D does.
   const auto pc = parse_case(k2d + "contact: {preset: paper_calibrated}\n", "case.yaml");
-  EXPECT_EQ(pc.two_d_body, TwoDBody::sphere);
+  EXPECT_EQ(pc.two_d_body, TwoDBody::cylinder);
   EXPECT_EQ(pc.model.rolling_radius, contact::RollingRadius::harmonic);
-  EXPECT_EQ(parse_case(k2d + "contact: {preset: paper_calibrated}\ntwo_d_body: cylinder\n", "case.yaml").two_d_body,
-            TwoDBody::cylinder);
-  EXPECT_EQ(parse_case(k2d + "contact: {preset: star_ccm}\n", "case.yaml").two_d_body, TwoDBody::cylinder);
-  EXPECT_EQ(parse_case(edit(kCase, "contact: {limit_force: net, tension: allowed}", "contact: {preset: paper_calibrated}"),
-                       "case.yaml").model.rolling_radius, contact::RollingRadius::harmonic);
+  EXPECT_EQ(pc.model.damping, contact::DampingRule::tool);
+  EXPECT_EQ(parse_case(k2d + "contact: {preset: paper_calibrated}\ntwo_d_body: sphere\n", "case.yaml").two_d_body,
+            TwoDBody::sphere);
+  const auto pc3 = parse_case(edit(kCase, "contact: {limit_force: net, tension: allowed}", "contact: {preset: paper_calibrated}"),
+                              "case.yaml");
+  EXPECT_EQ(pc3.model.rolling_radius, contact::RollingRadius::harmonic);
+  EXPECT_EQ(pc3.model.damping, contact::DampingRule::tool);
 }
 
 TEST(ConfigErrors, MissingRequiredKeys) {

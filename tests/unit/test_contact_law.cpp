@@ -856,14 +856,13 @@ TEST(ContactLawConstants, ModelPresets) {
   EXPECT_EQ(s.rolling_model, RollingModel::constant_torque);
   EXPECT_EQ(s.rolling_radius, RollingRadius::harmonic);
   EXPECT_EQ(s.damping, DampingRule::tool);
-  EXPECT_EQ(model_preset_two_d_body("star_ccm"), sandshot::TwoDBody::cylinder);
   const ModelOptions p = model_preset("paper_calibrated");
   EXPECT_EQ(p.rolling_radius, RollingRadius::harmonic);
   EXPECT_EQ(p.rolling_model, RollingModel::elastic);
-  EXPECT_EQ(p.damping, DampingRule::exact);
-  EXPECT_EQ(model_preset_two_d_body("paper_calibrated"), sandshot::TwoDBody::sphere);
+  EXPECT_EQ(p.damping, DampingRule::tool);
+  EXPECT_EQ(p.tension, d.tension);
+  EXPECT_EQ(p.limit_force, d.limit_force);
   EXPECT_THROW(model_preset("lammps"), std::invalid_argument);
-  EXPECT_THROW(model_preset_two_d_body("lammps"), std::invalid_argument);
 }
 
 // Twisting (relative spin along n) gives no rolling torque (1e-12 of the rolling cap: the roundoff of

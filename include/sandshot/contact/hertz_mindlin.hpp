@@ -90,8 +90,6 @@ std::string describe(const ModelOptions& opt);
 // Named presets of ModelOptions (case key contact.preset); documented in cases/README.md.
 const std::vector<std::string>& model_preset_names();
 ModelOptions model_preset(const std::string& name);  // throws std::invalid_argument for an unknown name
-// The 2-D particle body a preset implies where the case does not set `two_d_body` (cylinder for most).
-TwoDBody model_preset_two_d_body(const std::string& name);
 
 // Coefficient of the tool's damping rule: sqrt(5) beta(e), beta = -ln e / sqrt(pi^2 + ln^2 e).
 double tool_damping_coefficient(double restitution);
