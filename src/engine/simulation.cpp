@@ -914,79 +914,111 @@ template <bool Deterministic, contact::Features F>
   const auto opt = contact::BatchOptions::from(config_.model, limits_.chosen, F.rolling);
   contact::ContactBatch& batch = *batch_;
   batch.count = 0;
+  // The fields in locals: after a store of a double GCC reloads the data pointer of every vector it reads.
+  const Vec3* const x = p_.x.data();
+  const Vec3* const shift = p_.image_shift.data();
+  const double* const radius = p_.radius.data();
+  const GlobalId* const gid = p_.gid.data();
+  const std::int32_t* const material = p_.material.data();
+  const double* const inv_mass = inv_mass_.data();
+  const double* const inv_inertia = inv_contact_inertia_.data();
+  const Vec3* const v = p_.v.data();
+  const Vec3* const omega = p_.omega.data();
+  Vec3* const force = p_.force.data();
+  Vec3* const torque = p_.torque.data();
+  const Index* const offset = pairs_.offset.data();
+  const Index* const partner = pairs_.partner.data();
+  const std::int32_t* const slot = pairs_.slot.data();
+  const int nmat = nmat_;
   const auto flush = [&]() {
     contact::evaluate_pair_batch(law_table_, opt, batch);
     for (std::size_t l = 0; l < batch.count; ++l) {
-      const auto a = static_cast<std::size_t>(batch_pairs_[l][1]), b = static_cast<std::size_t>(batch_pairs_[l][2]);
-      const auto k = static_cast<std::size_t>(batch_pairs_[l][0]);
-      auto& hist = pairs_.pool[static_cast<std::size_t>(pairs_.slot[k])];  // acquired when staged
-      Vec3 force, torque_i, torque_j;
+      const auto a = static_cast<std::size_t>(batch_lanes_[l].a), b = static_cast<std::size_t>(batch_lanes_[l].b);
+      const auto k = static_cast<std::size_t>(batch_lanes_[l].k);
+      auto& hist = pairs_.pool[static_cast<std::size_t>(slot[k])];  // acquired when staged
+      Vec3 f, torque_i, torque_j;
       if (batch.apart[l] != 0.0) {
         // No overlap (a liquid bridge's reach, or a touch that rounds to zero): the scalar law decides.
-        const Vec3 d = (p_.x[a] - p_.x[b]) + (p_.image_shift[a] - p_.image_shift[b]);
+        const Vec3 d = (x[a] - x[b]) + (shift[a] - shift[b]);
         const auto res = pair_contact<F>(a, b, d, d.squaredNorm(), hist);
-        force = res.force_i, torque_i = res.torque_i, torque_j = res.torque_j;
+        f = res.force_i, torque_i = res.torque_i, torque_j = res.torque_j;
       } else {
         hist = batch.history(l);
-        force = batch.force(l), torque_i = batch.torque_i(l), torque_j = batch.torque_j(l);
+        f = batch.force(l), torque_i = batch.torque_i(l), torque_j = batch.torque_j(l);
         if (recording_contacts_ && a < n_local) {
-          const Vec3 d = (p_.x[a] - p_.x[b]) + (p_.image_shift[a] - p_.image_shift[b]);
-          record_contact(a, b, d, d.squaredNorm(), force);
+          const Vec3 d = (x[a] - x[b]) + (shift[a] - shift[b]);
+          record_contact(a, b, d, d.squaredNorm(), f);
         }
       }
       if constexpr (Deterministic) {
-        pair_force_[k] = force;
+        pair_force_[k] = f;
         pair_torque_i_[k] = torque_i;
         pair_torque_j_[k] = torque_j;
       } else {
-        p_.force[a] += force;
-        p_.force[b] -= force;
-        p_.torque[a] += torque_i;
-        p_.torque[b] += torque_j;
+        force[a] += f;
+        force[b] -= f;
+        torque[a] += torque_i;
+        torque[b] += torque_j;
       }
     }
     batch.count = 0;
   };
+  // A particle's entries are tested in chunks, and those in reach kept without a branch per entry: in a bed
+  // about half the entries touch, in no pattern a branch predictor can learn.
+  constexpr Index chunk = 64;
+  std::array<Index, chunk> hit_k, opened_k;
+  std::array<Vec3, chunk> hit_d;
+  std::array<double, chunk> hit_r2;
+  static constexpr double sign_of_swap[2] = {1.0, -1.0};
   for (std::size_t i = 0; i < n_local; ++i) {
-    const Vec3 xi = p_.x[i], si = p_.image_shift[i];
-    const double ri = p_.radius[i];
-    for (Index k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k) {
-      // Seen from i first: (x_i - x_j) + (s_i - s_j) is exactly minus the pair vector seen from j (IEEE
-      // subtraction and addition are antisymmetric), so the test needs no ordering and d below is
-      // bitwise the scalar loop's (x_a - x_b) + (s_a - s_b), a the smaller id.
-      const auto j = static_cast<std::size_t>(pairs_.partner[k]);
-      Vec3 d = (xi - p_.x[j]) + (si - p_.image_shift[j]);
-      const double rj = p_.radius[j];
-      const double rsum = ri + rj;
-      const double r2 = d.squaredNorm();
-      if (r2 >= rsum * rsum) {
-        bool bridged = false;
-        if (F.bridge) {
-          const double reach = rsum + law(p_.material[i], p_.material[j]).reach(ri * rj / rsum);
-          bridged = r2 < reach * reach;
-        }
-        if (!bridged) {
-          pairs_.release(static_cast<std::size_t>(k));
-          if constexpr (Deterministic) {
-            const auto ku = static_cast<std::size_t>(k);
-            pair_force_[ku] = pair_torque_i_[ku] = pair_torque_j_[ku] = Vec3::Zero();
+    const Vec3 xi = x[i], si = shift[i];
+    const double ri = radius[i];
+    const GlobalId gid_i = gid[i];
+    for (Index k0 = offset[i], k_end = offset[i + 1]; k0 < k_end; k0 += chunk) {
+      const Index k1 = std::min(k0 + chunk, k_end);
+      std::size_t hits = 0, opened = 0;
+      for (Index k = k0; k < k1; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
+        const auto j = static_cast<std::size_t>(partner[k]);
+        const Vec3 d = (xi - x[j]) + (si - shift[j]);
+        const double rj = radius[j];
+        const double rsum = ri + rj;
+        const double r2 = d.squaredNorm();
+        bool in_reach = !(r2 >= rsum * rsum);
+        if constexpr (F.bridge) {
+          if (!in_reach) {
+            const double reach = rsum + law(material[i], material[j]).reach(ri * rj / rsum);
+            in_reach = r2 < reach * reach;
           }
-          continue;
         }
+        hit_k[hits] = k;
+        hit_d[hits] = d;
+        hit_r2[hits] = r2;
+        hits += in_reach ? 1 : 0;
+        if constexpr (Deterministic) pair_force_[ku] = pair_torque_i_[ku] = pair_torque_j_[ku] = Vec3::Zero();  // the flush overwrites those in reach
+        // A contact that opened (out of reach, with a history) gives its history back. Collected the same
+        // way: any branch here, however rare its call, GCC turns into a branch on in_reach.
+        opened_k[opened] = k;
+        opened += static_cast<std::size_t>(slot[k] >= 0) & static_cast<std::size_t>(!in_reach);
       }
-      std::size_t a = i, b = j;
-      double ra = ri, rb = rj;
-      if (p_.gid[j] < p_.gid[i]) {
-        std::swap(a, b);
-        std::swap(ra, rb);
-        d = -d;
+      for (std::size_t o = 0; o < opened; ++o) pairs_.release(static_cast<std::size_t>(opened_k[o]));
+      for (std::size_t h = 0; h < hits; ++h) {
+        const Index k = hit_k[h];
+        const auto j = static_cast<std::size_t>(partner[k]);
+        // The pair is evaluated with the smaller id as "a" (both ranks of a pair that straddles ranks then
+        // compute the same bits), chosen without a branch: which of i and j it is is a coin toss too.
+        // Seen from i, (x_i - x_j) + (s_i - s_j) is exactly minus the vector seen from j (IEEE subtraction
+        // and addition are antisymmetric), so d is bitwise (x_a - x_b) + (s_a - s_b).
+        // (A mask, not `swap ? j : i`, which GCC compiles to a branch.)
+        const bool swap = gid[j] < gid_i;
+        const std::size_t a = i ^ ((i ^ j) & (std::size_t{0} - swap)), b = i ^ j ^ a;
+        const Vec3 d = hit_d[h] * sign_of_swap[swap];
+        watch_overlap(a, b, hit_r2[h]);
+        batch_lanes_[batch.count] = {k, static_cast<Index>(a), static_cast<Index>(b)};
+        batch.push(d, radius[a], radius[b], inv_mass[a], inv_mass[b], inv_inertia[a], inv_inertia[b], v[a] - v[b],
+                   omega[a], omega[b], material[a] * nmat + material[b], pairs_.acquire(static_cast<std::size_t>(k)));
+        if (batch.full()) flush();
       }
-      watch_overlap(a, b, r2);
-      batch_pairs_[batch.count] = {k, static_cast<Index>(a), static_cast<Index>(b)};
-      batch.push(d, ra, rb, inv_mass_[a], inv_mass_[b], inv_contact_inertia_[a], inv_contact_inertia_[b],
-                 p_.v[a] - p_.v[b], p_.omega[a], p_.omega[b], p_.material[a] * nmat_ + p_.material[b],
-                 pairs_.acquire(static_cast<std::size_t>(k)));
-      if (batch.full()) flush();
     }
   }
   flush();

@@ -196,7 +196,11 @@ class Simulation {
   std::vector<contact::PairLaw> laws_;  // nmat x nmat, particle-particle and particle-wall alike
   contact::LawTable law_table_;         // the same, as coefficient arrays for the batched kernel
   std::unique_ptr<contact::ContactBatch> batch_;                  // staged contacts of the batched pair loop
-  std::array<std::array<Index, 3>, contact::ContactBatch::capacity> batch_pairs_{};  // (k, a, b) per lane
+  // Which pair each staged lane is: list entry k, a and b (a the smaller id: the law's "i").
+  struct BatchLane {
+    Index k, a, b;
+  };
+  std::array<BatchLane, contact::ContactBatch::capacity> batch_lanes_{};
   geometry::WallSet walls_;
   TimestepLimits limits_;
   std::unique_ptr<parallel::Decomposition> dec_;
