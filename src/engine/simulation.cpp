@@ -924,29 +924,37 @@ template <bool Deterministic, contact::Features F>
   const double* const inv_inertia = inv_contact_inertia_.data();
   const Vec3* const v = p_.v.data();
   const Vec3* const omega = p_.omega.data();
-  Vec3* const force = p_.force.data();
-  Vec3* const torque = p_.torque.data();
   const Index* const offset = pairs_.offset.data();
   const Index* const partner = pairs_.partner.data();
   const std::int32_t* const slot = pairs_.slot.data();
   const int nmat = nmat_;
   const auto flush = [&]() {
     contact::evaluate_pair_batch(law_table_, opt, batch);
-    for (std::size_t l = 0; l < batch.count; ++l) {
+    // Locals, not captures: a pointer in the closure is reloaded after every store (Eigen stores through SSE
+    // vector types, which may alias anything).
+    const Vec3* const pos = p_.x.data();
+    const Vec3* const image = p_.image_shift.data();
+    Vec3* const force_sum = p_.force.data();
+    Vec3* const torque_sum = p_.torque.data();
+    const std::int32_t* const slots = pairs_.slot.data();
+    contact::ContactHistory* const pool = pairs_.pool.data();
+    const std::size_t count = batch.count;
+    const bool recording = recording_contacts_;
+    for (std::size_t l = 0; l < count; ++l) {
       const auto a = static_cast<std::size_t>(batch_lanes_[l].a), b = static_cast<std::size_t>(batch_lanes_[l].b);
       const auto k = static_cast<std::size_t>(batch_lanes_[l].k);
-      auto& hist = pairs_.pool[static_cast<std::size_t>(slot[k])];  // acquired when staged
+      auto& hist = pool[static_cast<std::size_t>(slots[k])];  // acquired when staged
       Vec3 f, torque_i, torque_j;
       if (batch.apart[l] != 0.0) {
         // No overlap (a liquid bridge's reach, or a touch that rounds to zero): the scalar law decides.
-        const Vec3 d = (x[a] - x[b]) + (shift[a] - shift[b]);
+        const Vec3 d = (pos[a] - pos[b]) + (image[a] - image[b]);
         const auto res = pair_contact<F>(a, b, d, d.squaredNorm(), hist);
         f = res.force_i, torque_i = res.torque_i, torque_j = res.torque_j;
       } else {
         hist = batch.history(l);
         f = batch.force(l), torque_i = batch.torque_i(l), torque_j = batch.torque_j(l);
-        if (recording_contacts_ && a < n_local) {
-          const Vec3 d = (x[a] - x[b]) + (shift[a] - shift[b]);
+        if (recording && a < n_local) {
+          const Vec3 d = (pos[a] - pos[b]) + (image[a] - image[b]);
           record_contact(a, b, d, d.squaredNorm(), f);
         }
       }
@@ -955,10 +963,10 @@ template <bool Deterministic, contact::Features F>
         pair_torque_i_[k] = torque_i;
         pair_torque_j_[k] = torque_j;
       } else {
-        force[a] += f;
-        force[b] -= f;
-        torque[a] += torque_i;
-        torque[b] += torque_j;
+        force_sum[a] += f;
+        force_sum[b] -= f;
+        torque_sum[a] += torque_i;
+        torque_sum[b] += torque_j;
       }
     }
     batch.count = 0;
