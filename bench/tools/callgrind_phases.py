@@ -3,7 +3,7 @@
 counted with valgrind's callgrind: repeatable on a loaded machine, unlike wall-clock time.
 
     bench/tools/callgrind_phases.py --code sandshot|liggghts --case bed32k|pour50k \
-        [--steps 20,60] [--warm 20] [--cache] [--exe PATH] [--set key=value ...] [--out DIR]
+        [--steps 20,60] [--warm 20] [--cache] [--branch] [--exe PATH] [--set key=value ...] [--out DIR]
 
 Each code runs twice under callgrind, with N1 and N2 timed steps after the same warm-up; the difference
 of the two runs' inclusive costs per phase, divided by (N2 - N1) x N, is the cost per particle-step of
@@ -21,7 +21,8 @@ Phases (inclusive costs of these functions):
             total = Verlet::run.
 --cache adds callgrind's cache simulation (D1 48 KiB 12-way and, as its "last level", the 1 MiB
 16-way L2 of this core, 64-byte lines) and reports D1 and L2 misses per particle-step beside the
-instructions.
+instructions. --branch adds callgrind's branch simulation and reports conditional branches (Bc) and their
+mispredictions (Bcm) per particle-step (a simple predictor's, not this CPU's: a relative measure).
 """
 import argparse
 import os
@@ -57,14 +58,17 @@ PHASES = {
     },
 }
 EVENTS = ["Ir", "D1mr", "D1mw", "DLmr", "DLmw"]
+BRANCH_EVENTS = ["Bc", "Bcm"]
 
 
-def run(code, case, warm, steps, exe, sets, outdir, cache, peer_bench):
+def run(code, case, warm, steps, exe, sets, outdir, cache, branch, peer_bench):
     data = os.path.join(peer_bench, "data", case + ".data")
     cg = os.path.join(outdir, f"callgrind.{code}.{case}.{steps}")
     vg = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}"]
     if cache:
         vg += ["--cache-sim=yes", "--D1=49152,12,64", "--I1=32768,8,64", "--LL=1048576,16,64"]
+    if branch:
+        vg += ["--branch-sim=yes"]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     if code == "sandshot":
         deck = os.path.join(REPO, "bench", "sandshot", "bed.yaml" if case.startswith("bed") else "pour.yaml")
@@ -145,6 +149,7 @@ def main():
     ap.add_argument("--steps", default="20,60", help="N1,N2 timed steps of the two runs")
     ap.add_argument("--warm", type=int, default=20)
     ap.add_argument("--cache", action="store_true")
+    ap.add_argument("--branch", action="store_true")
     ap.add_argument("--exe", default=None)
     ap.add_argument("--set", action="append", default=[], help="Sandshot --set overrides")
     ap.add_argument("--peer-bench", default=os.path.join(REPO, "..", "shared", "peer-bench"))
@@ -155,13 +160,14 @@ def main():
     outdir = a.out or tempfile.mkdtemp(prefix=f"callgrind-{a.code}-{a.case}-")
     os.makedirs(outdir, exist_ok=True)
     n1, n2 = (int(x) for x in a.steps.split(","))
-    events = EVENTS if a.cache else ["Ir"]
+    events = (EVENTS if a.cache else ["Ir"]) + (BRANCH_EVENTS if a.branch else [])
     res = []
     for n in (n1, n2):
         if a.reuse:
             cg, rb = os.path.join(outdir, f"callgrind.{a.code}.{a.case}.{n}"), None
         else:
-            cg, rb = run(a.code, a.case, a.warm, n, exe, a.set, outdir, a.cache, os.path.abspath(a.peer_bench))
+            cg, rb = run(a.code, a.case, a.warm, n, exe, a.set, outdir, a.cache, a.branch,
+                         os.path.abspath(a.peer_bench))
         res.append((inclusive(cg, events), rb))
     np_steps = (n2 - n1) * ATOMS[a.case]
     print(f"# {a.code} {a.case}: warm {a.warm}, timed {n1} and {n2} steps; rebuilds {res[0][1]} and {res[1][1]}; "
