@@ -493,6 +493,10 @@ void Simulation::rebuild(const neighbor::HistoryRecords* restored) {
       neighbor::CellGrid grid;  // only for the build: not held between rebuilds (8 bytes per particle)
       neighbor::build_lists(p_, dimension_, skin_, range_, walls_, time_, records, grid, pairs_, wall_list_);
     }
+    // Each entry's owner, for the batched pair loop (which walks the entries, not the particles).
+    pair_owner_.resize(pairs_.size());
+    for (std::size_t i = 0; i < p_.n_local; ++i)
+      std::fill(pair_owner_.begin() + pairs_.offset[i], pair_owner_.begin() + pairs_.offset[i + 1], static_cast<Index>(i));
     // Per-particle inverses for the pair kernel (masses change only at rebuilds).
     inv_mass_.resize(p_.size());
     inv_contact_inertia_.resize(p_.size());
@@ -924,7 +928,6 @@ template <bool Deterministic, contact::Features F>
   const double* const inv_inertia = inv_contact_inertia_.data();
   const Vec3* const v = p_.v.data();
   const Vec3* const omega = p_.omega.data();
-  const Index* const offset = pairs_.offset.data();
   const Index* const partner = pairs_.partner.data();
   const std::int32_t* const slot = pairs_.slot.data();
   const int nmat = nmat_;
@@ -971,62 +974,61 @@ template <bool Deterministic, contact::Features F>
     }
     batch.count = 0;
   };
-  // A particle's entries are tested in chunks, and those in reach kept without a branch per entry: in a bed
-  // about half the entries touch, in no pattern a branch predictor can learn.
-  constexpr Index chunk = 64;
+  // The entries are tested in chunks of 64, across particles (each entry's owner from pair_owner_: a loop per
+  // particle mispredicts its exit, its trip count varying from particle to particle), and those in reach kept
+  // without a branch per entry: in a bed about half the entries touch, in no pattern a predictor can learn.
+  constexpr std::size_t chunk = 64;
   std::array<Index, chunk> hit_k, opened_k;
   std::array<Vec3, chunk> hit_d;
   std::array<double, chunk> hit_r2;
   static constexpr double sign_of_swap[2] = {1.0, -1.0};
-  for (std::size_t i = 0; i < n_local; ++i) {
-    const Vec3 xi = x[i], si = shift[i];
-    const double ri = radius[i];
-    const GlobalId gid_i = gid[i];
-    for (Index k0 = offset[i], k_end = offset[i + 1]; k0 < k_end; k0 += chunk) {
-      const Index k1 = std::min(k0 + chunk, k_end);
-      std::size_t hits = 0, opened = 0;
-      for (Index k = k0; k < k1; ++k) {
-        const auto ku = static_cast<std::size_t>(k);
-        const auto j = static_cast<std::size_t>(partner[k]);
-        const Vec3 d = (xi - x[j]) + (si - shift[j]);
-        const double rj = radius[j];
-        const double rsum = ri + rj;
-        const double r2 = d.squaredNorm();
-        bool in_reach = !(r2 >= rsum * rsum);
-        if constexpr (F.bridge) {
-          if (!in_reach) {
-            const double reach = rsum + law(material[i], material[j]).reach(ri * rj / rsum);
-            in_reach = r2 < reach * reach;
-          }
+  const Index* const owner = pair_owner_.data();
+  const std::size_t entries = pairs_.size();
+  for (std::size_t k0 = 0; k0 < entries; k0 += chunk) {
+    const std::size_t k1 = std::min(k0 + chunk, entries);
+    std::size_t hits = 0, opened = 0;
+    for (std::size_t k = k0; k < k1; ++k) {
+      const auto i = static_cast<std::size_t>(owner[k]);
+      const auto j = static_cast<std::size_t>(partner[k]);
+      const Vec3 d = (x[i] - x[j]) + (shift[i] - shift[j]);
+      const double ri = radius[i], rj = radius[j];
+      const double rsum = ri + rj;
+      const double r2 = d.squaredNorm();
+      bool in_reach = !(r2 >= rsum * rsum);
+      if constexpr (F.bridge) {
+        if (!in_reach) {
+          const double reach = rsum + law(material[i], material[j]).reach(ri * rj / rsum);
+          in_reach = r2 < reach * reach;
         }
-        hit_k[hits] = k;
-        hit_d[hits] = d;
-        hit_r2[hits] = r2;
-        hits += in_reach ? 1 : 0;
-        if constexpr (Deterministic) pair_force_[ku] = pair_torque_i_[ku] = pair_torque_j_[ku] = Vec3::Zero();  // the flush overwrites those in reach
-        // A contact that opened (out of reach, with a history) gives its history back. Collected the same
-        // way: any branch here, however rare its call, GCC turns into a branch on in_reach.
-        opened_k[opened] = k;
-        opened += static_cast<std::size_t>(slot[k] >= 0) & static_cast<std::size_t>(!in_reach);
       }
-      for (std::size_t o = 0; o < opened; ++o) pairs_.release(static_cast<std::size_t>(opened_k[o]));
-      for (std::size_t h = 0; h < hits; ++h) {
-        const Index k = hit_k[h];
-        const auto j = static_cast<std::size_t>(partner[k]);
-        // The pair is evaluated with the smaller id as "a" (both ranks of a pair that straddles ranks then
-        // compute the same bits), chosen without a branch: which of i and j it is is a coin toss too.
-        // Seen from i, (x_i - x_j) + (s_i - s_j) is exactly minus the vector seen from j (IEEE subtraction
-        // and addition are antisymmetric), so d is bitwise (x_a - x_b) + (s_a - s_b).
-        // (A mask, not `swap ? j : i`, which GCC compiles to a branch.)
-        const bool swap = gid[j] < gid_i;
-        const std::size_t a = i ^ ((i ^ j) & (std::size_t{0} - swap)), b = i ^ j ^ a;
-        const Vec3 d = hit_d[h] * sign_of_swap[swap];
-        watch_overlap(a, b, hit_r2[h]);
-        batch_lanes_[batch.count] = {k, static_cast<Index>(a), static_cast<Index>(b)};
-        batch.push(d, radius[a], radius[b], inv_mass[a], inv_mass[b], inv_inertia[a], inv_inertia[b], v[a] - v[b],
-                   omega[a], omega[b], material[a] * nmat + material[b], pairs_.acquire(static_cast<std::size_t>(k)));
-        if (batch.full()) flush();
-      }
+      hit_k[hits] = static_cast<Index>(k);
+      hit_d[hits] = d;
+      hit_r2[hits] = r2;
+      hits += in_reach ? 1 : 0;
+      if constexpr (Deterministic) pair_force_[k] = pair_torque_i_[k] = pair_torque_j_[k] = Vec3::Zero();  // the flush overwrites those in reach
+      // A contact that opened (out of reach, with a history) gives its history back. Collected the same
+      // way: any branch here, however rare its call, GCC turns into a branch on in_reach.
+      opened_k[opened] = static_cast<Index>(k);
+      opened += static_cast<std::size_t>(slot[k] >= 0) & static_cast<std::size_t>(!in_reach);
+    }
+    for (std::size_t o = 0; o < opened; ++o) pairs_.release(static_cast<std::size_t>(opened_k[o]));
+    for (std::size_t h = 0; h < hits; ++h) {
+      const Index k = hit_k[h];
+      const auto i = static_cast<std::size_t>(owner[k]);
+      const auto j = static_cast<std::size_t>(partner[k]);
+      // The pair is evaluated with the smaller id as "a" (both ranks of a pair that straddles ranks then
+      // compute the same bits), chosen without a branch: which of i and j it is is a coin toss too.
+      // Seen from i, (x_i - x_j) + (s_i - s_j) is exactly minus the vector seen from j (IEEE subtraction
+      // and addition are antisymmetric), so d is bitwise (x_a - x_b) + (s_a - s_b).
+      // (A mask, not `swap ? j : i`, which GCC compiles to a branch.)
+      const bool swap = gid[j] < gid[i];
+      const std::size_t a = i ^ ((i ^ j) & (std::size_t{0} - swap)), b = i ^ j ^ a;
+      const Vec3 d = hit_d[h] * sign_of_swap[swap];
+      watch_overlap(a, b, hit_r2[h]);
+      batch_lanes_[batch.count] = {k, static_cast<Index>(a), static_cast<Index>(b)};
+      batch.push(d, radius[a], radius[b], inv_mass[a], inv_mass[b], inv_inertia[a], inv_inertia[b], v[a] - v[b],
+                 omega[a], omega[b], material[a] * nmat + material[b], pairs_.acquire(static_cast<std::size_t>(k)));
+      if (batch.full()) flush();
     }
   }
   flush();

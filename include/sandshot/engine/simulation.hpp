@@ -212,6 +212,7 @@ class Simulation {
   double max_moved2_ = 0;  // largest |x - x_at_rebuild|^2 of a local after the last drift
   bool drift_non_finite_ = false;  // a local's position was not finite after the last drift
   std::vector<double> inv_mass_, inv_contact_inertia_;  // 1/m and 1/(I + m R^2), locals and ghosts
+  std::vector<Index> pair_owner_;                         // the local particle of each pair-list entry
   std::vector<Vec3> half_kick_v_, half_kick_omega_;     // dt/2 a(n) of each local, removed again by correct()
   // dt/2 / m and dt/2 / I of each local, set at every rebuild (masses change only there): the kicks multiply
   // instead of dividing, bitwise the same (dt / I is exactly 2 x dt/2 / I).
