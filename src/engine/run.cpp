@@ -355,11 +355,8 @@ void step_loop(const io::CaseConfig& config, const RunOptions& options, Simulati
   summary.steps = sim.step_count();
   summary.timed_steps = std::max(0L, sim.step_count() - timed_from);
   summary.loop_seconds = t_end - (timed_from > start_step ? t_timed : t_start);
-  const PhaseTimes& after = sim.phase_times();
-  if (summary.timed_steps == 0) before_timed = after;  // the run ended before its timed window began
-  summary.timed_phases = {after.pairs - before_timed.pairs,         after.walls - before_timed.walls,
-                          after.neighbor - before_timed.neighbor,   after.comm - before_timed.comm,
-                          after.integrate - before_timed.integrate, after.other - before_timed.other};
+  if (summary.timed_steps == 0) before_timed = sim.phase_times();  // the run ended before its timed window began
+  summary.timed_phases = sim.phase_times() - before_timed;
 }
 
 // Phase breakdown (max over ranks) in LAMMPS's "Section | min | avg | max | %varavg | %total" form, over the

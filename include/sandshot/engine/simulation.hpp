@@ -42,6 +42,11 @@ namespace sandshot::engine {
 struct PhaseTimes {
   double pairs = 0, walls = 0, neighbor = 0, comm = 0, integrate = 0, other = 0;
   double total() const { return pairs + walls + neighbor + comm + integrate + other; }
+  // The time spent between two readings of the accumulated times (a later minus an earlier one).
+  PhaseTimes operator-(const PhaseTimes& earlier) const {
+    return {pairs - earlier.pairs, walls - earlier.walls, neighbor - earlier.neighbor,
+            comm - earlier.comm,   integrate - earlier.integrate, other - earlier.other};
+  }
 };
 
 struct ParticleState {  // one particle, for tests and probes (gathered by id)
